@@ -1,0 +1,52 @@
+"""Small foundations: seeding, logging set-up, thread control."""
+
+from __future__ import annotations
+
+import logging
+import os
+import random
+import sys
+from pathlib import Path
+
+import numpy as np
+
+__all__ = ["seed_everything", "setup_logging", "set_threads", "stable_hash"]
+
+
+def seed_everything(seed: int) -> None:
+    """Seed python, numpy and torch (if imported). Call once per job with the `{seed}` wildcard."""
+    random.seed(seed)
+    np.random.seed(seed % (2**32))
+    if "torch" in sys.modules:
+        import torch
+
+        torch.manual_seed(seed)
+
+
+def set_threads(n: int) -> None:
+    """Limit intra-op threads (torch and BLAS) to the cores Snakemake gave the job."""
+    n = max(1, int(n))
+    os.environ.setdefault("OMP_NUM_THREADS", str(n))
+    if "torch" in sys.modules:
+        import torch
+
+        torch.set_num_threads(n)
+
+
+def setup_logging(log_file: str | os.PathLike | None = None, level: int = logging.INFO) -> logging.Logger:
+    """Log to ``log_file`` (the rule's log) and to stderr; returns the 'afa' logger."""
+    handlers: list[logging.Handler] = [logging.StreamHandler(sys.stderr)]
+    if log_file:
+        Path(log_file).parent.mkdir(parents=True, exist_ok=True)
+        handlers.append(logging.FileHandler(log_file, mode="w"))
+    logging.basicConfig(
+        level=level, format="%(asctime)s %(levelname)s %(name)s: %(message)s", handlers=handlers, force=True
+    )
+    return logging.getLogger("afa")
+
+
+def stable_hash(*parts: object) -> int:
+    """A 31-bit hash of the parts' string forms that is the same in every process and Python version."""
+    import zlib
+
+    return zlib.crc32("\x1f".join(str(p) for p in parts).encode()) & 0x7FFFFFFF

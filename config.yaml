@@ -1,0 +1,46 @@
+# Default run: small, offline, finishes on a laptop CPU (2 cores).
+# Uses only weights that install offline (EfficientNet-Lite0, shipped in a PyPI package) and a
+# random-weight ViT control ("random init" in every output). The paper's grid is config/paper.yaml.
+tasks: [button-press-wall-v3]
+camera: corner
+image_size: 224
+render:
+  shadows: true
+  multisample: false
+demos:
+  n_episodes: 5
+  max_steps: 175
+  max_tries_factor: 3
+pvrs: [efficientnet_lite0, random_vit_t16]
+poolings: [pvr, ss, tl, afa]
+seeds: [0, 1]
+weights_dir: resources/weights
+features:
+  batch_size: 32
+  device: auto
+train:
+  steps: 1500
+  batch_size: 128
+  lr: 0.001
+  warmup_steps: 100
+  weight_decay: 0.0
+  hidden: [256, 256, 256]
+  action_std: 0.1
+  val_fraction: 0.2
+  multi_seed: true
+  tl_tokens: 8
+  ss_keypoints: 32
+evaluate:
+  domains: [id, lighting, texture]
+  n_rollouts: 4
+  max_steps: 175
+  n_envs: 4
+  deterministic: false
+  max_failed_fraction: 0.1
+analysis:
+  mask_source: simulator
+  sam2_checkpoint: null
+  frames_per_domain: 4
+  bootstrap_reps: 1000
+report:
+  bootstrap_reps: 2000
