@@ -1,0 +1,31 @@
+# afa: robust visuomotor policies from frozen vision models (Attentive Feature Aggregation).
+#   snakemake --cores 2                       default config.yaml, end to end (offline, laptop CPU)
+#   snakemake -n --configfile config/paper.yaml   the paper's full grid
+from snakemake.utils import min_version
+
+min_version("9.0")
+
+
+configfile: "config.yaml"
+
+
+include: "workflow/rules/common.smk"
+include: "workflow/rules/demos.smk"
+include: "workflow/rules/weights.smk"
+include: "workflow/rules/features.smk"
+include: "workflow/rules/train.smk"
+include: "workflow/rules/evaluate.smk"
+include: "workflow/rules/analysis.smk"
+include: "workflow/rules/report.smk"
+
+
+rule all:
+    default_target: True
+    input:
+        "reports/fig_results.pdf",
+        "reports/table_success.md",
+        "reports/table_pvrs.md",
+        "reports/fig_scenes.pdf",
+        "reports/textures.png",
+        "reports/fig_correlations.pdf",
+        "reports/fig_attention.pdf",

@@ -1,0 +1,50 @@
+# The paper's full grid: 10 tasks x 15 PVRs x 4 poolings x 5 seeds, 25 demos of <= 175 steps,
+# 80K training steps with batch 128. Run it on a cluster:
+#   snakemake --profile workflow/profiles/slurm --configfile config/paper.yaml
+# (--configfile merges over config.yaml; every key that matters is set here.)
+tasks: [box-close-v3, disassemble-v3, shelf-place-v3, peg-insert-side-v3, bin-picking-v3,
+        coffee-pull-v3, assembly-v3, drawer-open-v3, pick-place-wall-v3, button-press-wall-v3]
+camera: corner
+image_size: 224
+render:
+  shadows: true
+  multisample: false
+demos:
+  n_episodes: 25
+  max_steps: 175
+  max_tries_factor: 3
+pvrs: [mae, vc1, dino, ibot, dinov2, vit, clip, mocov2, densecl, swav, vicregl, vfs, vip, r3m, dinov3]
+poolings: [pvr, ss, tl, afa]
+seeds: [0, 1, 2, 3, 4]
+weights_dir: resources/weights
+features:
+  batch_size: 64
+  device: auto
+train:
+  steps: 80000
+  batch_size: 128
+  lr: 0.0003
+  warmup_steps: 1000
+  weight_decay: 0.0
+  hidden: [256, 256, 256]
+  action_std: 0.1
+  val_fraction: 0.2
+  multi_seed: true
+  tl_tokens: 8
+  ss_keypoints: 32
+  device: auto
+evaluate:
+  domains: [id, lighting, texture]
+  n_rollouts: 25
+  max_steps: 175
+  n_envs: 25
+  deterministic: false
+  max_failed_fraction: 0.1
+  device: auto
+analysis:
+  mask_source: simulator
+  sam2_checkpoint: null
+  frames_per_domain: 16
+  bootstrap_reps: 2000
+report:
+  bootstrap_reps: 2000

@@ -1,0 +1,42 @@
+#!/usr/bin/env bash
+# Installs everything the pipeline and its tests need into ./.venv (idempotent; seconds when done).
+#   - Debian packages: headless GL (EGL via Mesa, OSMesa as fallback), graphviz for `snakemake --dag`.
+#   - Python packages pinned in tools/requirements.txt, then sam2 (no CUDA build) and afa itself.
+# Re-running is cheap: a stamp records the hash of the requirement files.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+
+PY=${PYTHON:-python3}
+VENV=.venv
+STAMP=$VENV/.afa-install-stamp
+
+need_apt=()
+for pkg in libegl1 libgl1-mesa-dri libosmesa6 graphviz; do
+  dpkg -s "$pkg" >/dev/null 2>&1 || need_apt+=("$pkg")
+done
+if [ ${#need_apt[@]} -gt 0 ]; then
+  echo "[install] Debian packages: ${need_apt[*]}"
+  SUDO=""; [ "$(id -u)" -eq 0 ] || SUDO="sudo"
+  $SUDO apt-get update -qq
+  DEBIAN_FRONTEND=noninteractive $SUDO apt-get install -y -qq --no-install-recommends "${need_apt[@]}" >/dev/null
+fi
+
+want=$(cat tools/requirements.txt pyproject.toml | sha256sum | cut -d' ' -f1)
+if [ -x "$VENV/bin/python" ] && [ -f "$STAMP" ] && [ "$(cat "$STAMP")" = "$want" ]; then
+  echo "[install] .venv is up to date"
+  exit 0
+fi
+
+[ -x "$VENV/bin/python" ] || "$PY" -m venv "$VENV"
+echo "[install] Python packages (first run: a few minutes; torch is large)"
+LOG=$VENV/install.log
+: > "$LOG"
+pipi() { "$VENV/bin/pip" install -q --disable-pip-version-check "$@" >>"$LOG" 2>&1 || { tail -n 40 "$LOG"; echo "[install] pip install $* failed (full log: $LOG)"; exit 1; }; }
+pipi --upgrade pip
+pipi -r tools/requirements.txt
+"$VENV/bin/python" -c "import torch, torchvision, timm, metaworld" # fails loudly if the stack is broken
+# sam2's setup.py would compile a CUDA extension; its Python code needs none.
+SAM2_BUILD_CUDA=0 pipi --no-deps --no-build-isolation sam2==1.1.0
+pipi --no-deps -e .
+"$VENV/bin/python" -c "import torch, torchvision.ops, timm, transformers, metaworld, mujoco, sam2, afa; print('[install] ok: torch', torch.__version__, '| mujoco', mujoco.__version__)"
+echo "$want" > "$STAMP"

@@ -1,0 +1,88 @@
+localrules:
+    analysis_report,
+
+
+rule analysis_frames:
+    """Frames of every domain (expert rollouts in evaluation layouts) with simulator masks."""
+    output:
+        "results/analysis/frames/{task}.h5",
+    log:
+        "logs/analysis/frames/{task}.log",
+    benchmark:
+        "benchmarks/analysis/frames/{task}.tsv"
+    threads: 1
+    resources:
+        mem_mb=4000,
+        runtime=30,
+    params:
+        env=env_params,
+        domains=["demo"] + DOMAINS,
+        frames_per_domain=config["analysis"]["frames_per_domain"],
+    script:
+        "../scripts/analysis_frames.py"
+
+
+rule attention_metrics:
+    """Attention mass in the robot+object mask, entropy and top-90% Jaccard of one policy."""
+    input:
+        frames="results/analysis/frames/{task}.h5",
+        policy="results/policies/{pvr}/{pooling}/{task}/seed{seed}/policy.pt",
+        weights=weight_inputs,
+    output:
+        "results/analysis/metrics/{pvr}/{pooling}/{task}/seed{seed}.csv",
+    log:
+        "logs/analysis/metrics/{pvr}/{pooling}/{task}/seed{seed}.log",
+    benchmark:
+        "benchmarks/analysis/metrics/{pvr}/{pooling}/{task}/seed{seed}.tsv"
+    threads: 1
+    resources:
+        mem_mb=4000,
+        runtime=30,
+        gpu=1,
+    params:
+        mask_source=config["analysis"]["mask_source"],
+        sam2_checkpoint=config["analysis"]["sam2_checkpoint"],
+        weights_dir=config["weights_dir"],
+    script:
+        "../scripts/attention_metrics.py"
+
+
+rule analysis_report:
+    """Correlations of the attention metrics with OOD success (Fig. 6) and attention heatmaps (Figs. 1/7)."""
+    input:
+        metrics=all_metrics(),
+        success="reports/table_success.csv",
+        frames=expand("results/analysis/frames/{task}.h5", task=TASKS),
+        policies=expand(
+            "results/policies/{pvr}/afa/{task}/seed{seed}/policy.pt",
+            pvr=PVRS,
+            task=TASKS,
+            seed=SEEDS[:1],
+        ),
+    output:
+        table="reports/table_correlations.csv",
+        table_md="reports/table_correlations.md",
+        fig=report(
+            "reports/fig_correlations.pdf",
+            caption="../report/fig_correlations.rst",
+            category="Attention",
+        ),
+        fig_attention=report(
+            "reports/fig_attention.pdf",
+            caption="../report/fig_attention.rst",
+            category="Attention",
+        ),
+    log:
+        "logs/analysis/report.log",
+    benchmark:
+        "benchmarks/analysis/report.tsv"
+    threads: 1
+    resources:
+        mem_mb=4000,
+        runtime=30,
+    params:
+        reps=config["analysis"]["bootstrap_reps"],
+        pvrs=PVRS,
+        weights_dir=config["weights_dir"],
+    script:
+        "../scripts/analysis_report.py"

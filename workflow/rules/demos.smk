@@ -1,0 +1,58 @@
+rule demos:
+    """Successful scripted-expert demonstrations of one task, with simulator masks per frame."""
+    output:
+        "results/demos/{task}.h5",
+    log:
+        "logs/demos/{task}.log",
+    benchmark:
+        "benchmarks/demos/{task}.tsv"
+    threads: 1
+    resources:
+        mem_mb=4000,
+        runtime=60,
+    params:
+        env=env_params,
+        demos=config["demos"],
+    script:
+        "../scripts/demos.py"
+
+
+rule fig_scenes:
+    """The paper's Fig. 3: in-domain, lighting and texture frames per task, with simulator masks."""
+    output:
+        report(
+            "reports/fig_scenes.pdf",
+            caption="../report/fig_scenes.rst",
+            category="Scenes",
+        ),
+    log:
+        "logs/fig_scenes.log",
+    benchmark:
+        "benchmarks/fig_scenes.tsv"
+    threads: 1
+    resources:
+        mem_mb=4000,
+        runtime=20,
+    params:
+        env=ENV,
+        tasks=TASKS,
+    script:
+        "../scripts/fig_scenes.py"
+
+
+rule textures:
+    """Contact sheet of the 30 out-of-domain table textures."""
+    output:
+        report(
+            "reports/textures.png", caption="../report/textures.rst", category="Scenes"
+        ),
+    log:
+        "logs/textures.log",
+    benchmark:
+        "benchmarks/textures.tsv"
+    threads: 1
+    resources:
+        mem_mb=2000,
+        runtime=10,
+    script:
+        "../scripts/textures.py"

@@ -1,0 +1,47 @@
+localrules:
+    report,
+    table_pvrs,
+
+
+rule report:
+    """IQM success with 95% stratified-bootstrap intervals per (PVR, pooling, domain); Fig. 4."""
+    input:
+        all_rollouts(),
+    output:
+        table="reports/table_success.csv",
+        table_md="reports/table_success.md",
+        per_task="reports/table_success_per_task.csv",
+        per_task_md="reports/table_success_per_task.md",
+        fig=report(
+            "reports/fig_results.pdf",
+            caption="../report/fig_results.rst",
+            category="Results",
+        ),
+    log:
+        "logs/report.log",
+    benchmark:
+        "benchmarks/report.tsv"
+    threads: 1
+    resources:
+        mem_mb=2000,
+        runtime=10,
+    params:
+        reps=config["report"]["bootstrap_reps"],
+    script:
+        "../scripts/report.py"
+
+
+rule table_pvrs:
+    """The paper's Table I, generated from the PVR registry."""
+    output:
+        "reports/table_pvrs.md",
+    log:
+        "logs/table_pvrs.log",
+    benchmark:
+        "benchmarks/table_pvrs.tsv"
+    threads: 1
+    resources:
+        mem_mb=1000,
+        runtime=5,
+    script:
+        "../scripts/table_pvrs.py"

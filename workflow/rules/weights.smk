@@ -1,0 +1,28 @@
+localrules:
+    weights,
+    fetch_weight,
+
+
+rule weights:
+    """Fetch and verify the weights of every configured PVR (needs internet): `snakemake weights`."""
+    input:
+        all_weight_files(),
+
+
+rule fetch_weight:
+    """Download one weight file to a temporary name, verify its sha256, then rename it."""
+    output:
+        protected(config["weights_dir"] + "/{filename}"),
+    log:
+        "logs/weights/{filename}.log",
+    benchmark:
+        "benchmarks/weights/{filename}.tsv"
+    threads: 1
+    resources:
+        mem_mb=2000,
+        runtime=60,
+    params:
+        pvr=pvr_of_weight_file,
+        weights_dir=config["weights_dir"],
+    script:
+        "../scripts/fetch_weight.py"

@@ -1,0 +1,7 @@
+"""Rule fetch_weight: download one PVR weight file, verify its sha256, rename it into place."""
+
+from afa.pvr.weights import fetch_weights
+from afa.utils import setup_logging
+
+setup_logging(snakemake.log[0])
+fetch_weights(snakemake.params.pvr, snakemake.params.weights_dir)

@@ -1,0 +1,9 @@
+"""Rule fig_scenes: the paper's Fig. 3 (scenes of every domain) with the simulator's masks."""
+
+from afa.envs import EnvConfig
+from afa.scenes import draw_scenes
+from afa.utils import setup_logging
+
+setup_logging(snakemake.log[0])
+env = snakemake.params.env
+draw_scenes([EnvConfig(task=t, **env) for t in snakemake.params.tasks], snakemake.output[0])

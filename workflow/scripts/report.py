@@ -1,0 +1,17 @@
+"""Rule report: success tables (IQM, 95% stratified-bootstrap intervals) and Fig. 4."""
+
+from afa.report import aggregate, plot_results
+from afa.utils import setup_logging
+
+setup_logging(snakemake.log[0])
+out = snakemake.output
+aggregate(
+    list(snakemake.input),
+    out.table,
+    out.table_md,
+    out.per_task,
+    out.per_task_md,
+    reps=snakemake.params.reps,
+    seed=0,
+)
+plot_results(out.table, out.fig)
