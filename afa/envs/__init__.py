@@ -1,0 +1,24 @@
+"""MetaWorld environments for visuomotor learning: rendering, layouts, perturbations, simulator masks.
+
+Importing this package does not import MetaWorld or MuJoCo (the workflow validates names at start-up);
+``VisuomotorEnv`` and the ``perturb`` / ``textures`` modules load them on first use.
+"""
+
+from __future__ import annotations
+
+from typing import TYPE_CHECKING, Any
+
+from afa.envs.config import CAMERAS, MASK_LABELS, SPLITS, TASKS, EnvConfig, layout_seed
+
+if TYPE_CHECKING:
+    from afa.envs.metaworld_env import Obs, VisuomotorEnv
+
+__all__ = ["TASKS", "CAMERAS", "SPLITS", "MASK_LABELS", "EnvConfig", "layout_seed", "VisuomotorEnv", "Obs"]
+
+
+def __getattr__(name: str) -> Any:
+    if name in ("VisuomotorEnv", "Obs"):
+        from afa.envs import metaworld_env
+
+        return getattr(metaworld_env, name)
+    raise AttributeError(f"module 'afa.envs' has no attribute {name!r}")
