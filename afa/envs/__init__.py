@@ -9,6 +9,9 @@ from __future__ import annotations
 from typing import TYPE_CHECKING, Any
 
 from afa.envs.config import CAMERAS, MASK_LABELS, SPLITS, TASKS, EnvConfig, layout_seed
+from afa.envs.gl import ensure_gl_backend
+
+ensure_gl_backend()  # MUJOCO_GL=egl unless set: must happen before anything imports mujoco
 
 if TYPE_CHECKING:
     from afa.envs.metaworld_env import Obs, VisuomotorEnv

@@ -28,7 +28,15 @@ TASKS: tuple[str, ...] = (
 )
 
 #: Cameras defined in MetaWorld's Sawyer scene.
-CAMERAS: tuple[str, ...] = ("corner", "corner2", "corner3", "corner4", "topview", "behindGripper", "gripperPOV")
+CAMERAS: tuple[str, ...] = (
+    "corner",
+    "corner2",
+    "corner3",
+    "corner4",
+    "topview",
+    "behindGripper",
+    "gripperPOV",
+)
 
 #: Cameras whose raw render is upside down (rotated 180 degrees to make it upright).
 UPSIDE_DOWN_CAMERAS: frozenset[str] = frozenset({"corner", "corner2", "corner3", "corner4"})

@@ -26,5 +26,6 @@ def gl_error_message(cause: BaseException) -> str:
         "works without a GPU)\n"
         "  MUJOCO_GL=osmesa  with OSMesa installed (Debian/Ubuntu: apt-get install libosmesa6)\n"
         "  MUJOCO_GL=glfw    only with a display (X11/Wayland).\n"
-        "Set MUJOCO_GL before Python starts, e.g. `MUJOCO_GL=osmesa snakemake ...`."
+        "Set MUJOCO_GL before Python starts, e.g. `MUJOCO_GL=osmesa snakemake ...` (afa defaults it to egl "
+        "when unset, but only if afa.envs is imported before mujoco itself)."
     )

@@ -27,6 +27,7 @@ __all__ = ["Obs", "VisuomotorEnv", "expert_policy_class"]
 
 #: MetaWorld's per-episode cap; we lift it so long evaluation horizons never hit its exception.
 _MAX_PATH_LENGTH = 10**9
+SHADOW_MAP_SIZE = 2048
 
 
 @dataclass
@@ -71,6 +72,9 @@ class VisuomotorEnv:
         self._option.sitegroup[:] = 0  # hide goal-site markers
         self._geom_labels = geom_labels(self.model)
         self.model.vis.quality.offsamples = 4 if cfg.multisample else 0
+        # MetaWorld asks for a 4096^2 shadow map; 2048^2 looks the same at <= 480 px and halves the cost
+        # of a shadowed frame on a CPU renderer.
+        self.model.vis.quality.shadowsize = min(int(self.model.vis.quality.shadowsize), SHADOW_MAP_SIZE)
         self._renderer: mujoco.Renderer | None = None
         self._shadows = cfg.shadows
         self._patcher: Any = None

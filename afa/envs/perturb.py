@@ -107,7 +107,9 @@ class ScenePatcher:
         m = env.model
         if m.nlight < N_LIGHTS:
             raise RuntimeError(f"expected {N_LIGHTS} lights in the scene, found {m.nlight}")
-        self._orig_lights = {k: getattr(m, f"light_{k}").copy() for k in ("diffuse", "specular", "pos", "dir")}
+        self._orig_lights = {
+            k: getattr(m, f"light_{k}").copy() for k in ("diffuse", "specular", "pos", "dir")
+        }
         self.tex_id = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_TEXTURE, TABLE_TEXTURE)
         if self.tex_id < 0:
             raise RuntimeError(f"texture {TABLE_TEXTURE!r} not found in the {env.cfg.task} model")

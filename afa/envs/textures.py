@@ -128,7 +128,9 @@ def _plaid(rng, h, w):
     y, x = _grid(h, w)
     a = (np.sin(2 * np.pi * 8 * x) > 0.3)[..., None] * np.array([0.0, 0.35, 0.0])
     b = (np.sin(2 * np.pi * 8 * y) > 0.3)[..., None] * np.array([0.0, 0.0, 0.35])
-    thin = ((np.abs(np.sin(2 * np.pi * 32 * x)) < 0.1) | (np.abs(np.sin(2 * np.pi * 32 * y)) < 0.1))[..., None]
+    thin = ((np.abs(np.sin(2 * np.pi * 32 * x)) < 0.1) | (np.abs(np.sin(2 * np.pi * 32 * y)) < 0.1))[
+        ..., None
+    ]
     return np.array([0.55, 0.05, 0.05]) + a + b + thin * 0.3
 
 
@@ -173,31 +175,60 @@ _REGISTRY: dict[str, tuple[str, Callable, str, str]] = {
     "checker_bw": ("pattern", _checker((0.05, 0.05, 0.05), (0.95, 0.95, 0.95), 8), _PROC, _PROC_LICENCE),
     "checker_red_cyan": ("pattern", _checker((0.9, 0.1, 0.1), (0.1, 0.85, 0.9), 16), _PROC, _PROC_LICENCE),
     "stripes_diagonal": (
-        "pattern", _stripes([(0.95, 0.5, 0.0), (0.1, 0.1, 0.5)], 20, np.pi / 4), _PROC, _PROC_LICENCE),
-    "stripes_rainbow": ("pattern", _stripes(
-        [(1, 0, 0), (1, 0.5, 0), (1, 1, 0), (0, 0.8, 0), (0, 0.3, 1), (0.5, 0, 0.8)], 24, 0.0),
-        _PROC, _PROC_LICENCE),
+        "pattern",
+        _stripes([(0.95, 0.5, 0.0), (0.1, 0.1, 0.5)], 20, np.pi / 4),
+        _PROC,
+        _PROC_LICENCE,
+    ),
+    "stripes_rainbow": (
+        "pattern",
+        _stripes([(1, 0, 0), (1, 0.5, 0), (1, 1, 0), (0, 0.8, 0), (0, 0.3, 1), (0.5, 0, 0.8)], 24, 0.0),
+        _PROC,
+        _PROC_LICENCE,
+    ),
     "polka_dots": ("pattern", _polka((0.95, 0.9, 0.2), (0.8, 0.0, 0.4), 10, 0.3), _PROC, _PROC_LICENCE),
-    "grid_lines": ("pattern", _grid_lines((0.95, 0.95, 0.95), (0.0, 0.3, 0.9), 12, 0.12), _PROC, _PROC_LICENCE),
+    "grid_lines": (
+        "pattern",
+        _grid_lines((0.95, 0.95, 0.95), (0.0, 0.3, 0.9), 12, 0.12),
+        _PROC,
+        _PROC_LICENCE,
+    ),
     "color_noise": ("pattern", _color_noise, _PROC, _PROC_LICENCE),
     "marble": ("pattern", _marble, _PROC, _PROC_LICENCE),
     "target_rings": ("pattern", _rings, _PROC, _PROC_LICENCE),
     "hsv_gradient": ("pattern", _hsv_gradient, _PROC, _PROC_LICENCE),
     "plaid": ("pattern", _plaid, _PROC, _PROC_LICENCE),
     "zigzag": ("pattern", _zigzag, _PROC, _PROC_LICENCE),
-    "astronaut": ("image", _skimage("astronaut"), _SK.format("astronaut") + "; NASA photo of Eileen Collins",
-                  "public domain"),
-    "chelsea": ("image", _skimage("chelsea"), _SK.format("chelsea") + "; a cat, by Stefan van der Walt", "CC0"),
+    "astronaut": (
+        "image",
+        _skimage("astronaut"),
+        _SK.format("astronaut") + "; NASA photo of Eileen Collins",
+        "public domain",
+    ),
+    "chelsea": (
+        "image",
+        _skimage("chelsea"),
+        _SK.format("chelsea") + "; a cat, by Stefan van der Walt",
+        "CC0",
+    ),
     "coffee": ("image", _skimage("coffee"), _SK.format("coffee") + "; by Rachel Michetti", "CC0"),
     "rocket": ("image", _skimage("rocket"), _SK.format("rocket") + "; SpaceX Falcon 9", "public domain"),
-    "hubble_deep_field": ("image", _skimage("hubble_deep_field"), _SK.format("hubble_deep_field") + "; NASA",
-                          "public domain"),
+    "hubble_deep_field": (
+        "image",
+        _skimage("hubble_deep_field"),
+        _SK.format("hubble_deep_field") + "; NASA",
+        "public domain",
+    ),
     "camera": ("image", _skimage("camera"), _SK.format("camera") + "; by Lav Varshney", "CC0"),
     "brick": ("image", _skimage("brick"), _SK.format("brick") + "; CC0Textures Bricks25", "CC0"),
     "grass": ("image", _skimage("grass"), _SK.format("grass") + "; DeviantArt linolafett Grass-01", "CC0"),
     "gravel": ("image", _skimage("gravel"), _SK.format("gravel") + "; CC0Textures Gravel04", "CC0"),
-    "coins": ("image", _skimage("coins"), _SK.format("coins") + "; Brooklyn Museum",
-              "no known copyright restrictions"),
+    "coins": (
+        "image",
+        _skimage("coins"),
+        _SK.format("coins") + "; Brooklyn Museum",
+        "no known copyright restrictions",
+    ),
     "text": ("image", _skimage("text"), _SK.format("text") + "; Wikipedia File:Corner.png", "public domain"),
     "horse": ("image", _skimage("horse"), _SK.format("horse") + "; openclipart, Andreas Preuss", "CC0"),
     "retina": ("image", _skimage("retina"), _SK.format("retina") + "; Wikimedia Commons", "CC0 1.0"),
@@ -205,7 +236,8 @@ _REGISTRY: dict[str, tuple[str, Callable, str, str]] = {
 
 #: The 30 textures, by name, in a fixed order.
 TEXTURES: dict[str, TextureSpec] = {
-    name: TextureSpec(name=name, group=g, source=src, licence=lic) for name, (g, _, src, lic) in _REGISTRY.items()
+    name: TextureSpec(name=name, group=g, source=src, licence=lic)
+    for name, (g, _, src, lic) in _REGISTRY.items()
 }
 assert len(TEXTURES) == 30
 

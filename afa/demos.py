@@ -1,0 +1,213 @@
+"""Stage ``demos``: scripted-expert demonstrations of one task, written to ``results/demos/{task}.h5``.
+
+Episode try ``i`` uses the train layout (task, "train", i); only successful episodes are kept, up to
+``n_episodes * max_tries_factor`` tries. Frames are appended to the HDF5 file episode by episode, so memory
+stays at one episode whatever the number of demos. The layout is in docs/design.md; in short, frame ``t``
+of an episode holds the observation before action ``t`` and ``success[t]`` is the success flag after it.
+"""
+
+from __future__ import annotations
+
+import json
+import logging
+import os
+import time
+from dataclasses import asdict, dataclass
+from importlib import metadata
+from typing import Any
+
+import numpy as np
+
+import afa
+from afa.envs import EnvConfig, layout_seed
+from afa.io import atomic_path
+
+__all__ = ["DemoConfig", "generate_demos"]
+
+log = logging.getLogger("afa")
+
+
+@dataclass(frozen=True)
+class DemoConfig:
+    """How many demonstrations to collect.
+
+    Args:
+        n_episodes: successful episodes to keep.
+        max_steps: steps of every episode (episodes run their full length, success or not).
+        max_tries_factor: give up after ``n_episodes * max_tries_factor`` tries.
+    """
+
+    n_episodes: int = 25
+    max_steps: int = 175
+    max_tries_factor: int = 3
+
+    def __post_init__(self) -> None:
+        for key in ("n_episodes", "max_steps", "max_tries_factor"):
+            val = getattr(self, key)
+            if isinstance(val, bool) or not isinstance(val, int) or val < 1:
+                raise ValueError(f"DemoConfig.{key} must be a positive integer, got {val!r}")
+
+    @property
+    def max_tries(self) -> int:
+        return self.n_episodes * self.max_tries_factor
+
+
+def _run_episode(env: Any, index: int, max_steps: int) -> dict[str, np.ndarray]:
+    obs = env.reset("train", index)
+    images, masks, proprio, actions, success = [], [], [], [], []
+    for _ in range(max_steps):
+        action = env.expert_action()
+        images.append(obs.image)
+        masks.append(obs.mask)
+        proprio.append(obs.proprio)
+        actions.append(action)
+        obs, ok = env.step(action)
+        success.append(ok)
+    return {
+        "images": np.stack(images),
+        "masks": np.stack(masks),
+        "proprio": np.stack(proprio).astype(np.float32),
+        "actions": np.stack(actions).astype(np.float32),
+        "success": np.asarray(success, dtype=bool),
+    }
+
+
+def _create_datasets(f: Any, size: int, max_steps: int) -> None:
+    f.create_dataset(
+        "images",
+        (0, size, size, 3),
+        np.uint8,
+        maxshape=(None, size, size, 3),
+        chunks=(1, size, size, 3),
+        compression="gzip",
+        compression_opts=4,
+    )
+    f.create_dataset(
+        "masks",
+        (0, size, size),
+        np.uint8,
+        maxshape=(None, size, size),
+        chunks=(1, size, size),
+        compression="gzip",
+        compression_opts=4,
+    )
+    for key, dtype, tail in (
+        ("proprio", np.float32, (4,)),
+        ("actions", np.float32, (4,)),
+        ("success", bool, ()),
+        ("episode", np.int32, ()),
+        ("step", np.int32, ()),
+    ):
+        f.create_dataset(
+            key, (0, *tail), dtype, maxshape=(None, *tail), chunks=(max_steps, *tail), compression="gzip"
+        )
+
+
+def _append(f: Any, ep: dict[str, np.ndarray], episode: int) -> None:
+    n = len(ep["actions"])
+    ep = dict(ep, episode=np.full(n, episode, np.int32), step=np.arange(n, dtype=np.int32))
+    for key, arr in ep.items():
+        d = f[key]
+        start = d.shape[0]
+        d.resize(start + n, axis=0)
+        d[start:] = arr
+
+
+def generate_demos(
+    cfg: DemoConfig, env_cfg: EnvConfig, out_path: str | os.PathLike, progress: bool = True
+) -> dict[str, Any]:
+    """Collect ``cfg.n_episodes`` successful expert episodes of ``env_cfg.task`` into ``out_path``.
+
+    Args:
+        cfg: how many episodes, their length and the try budget.
+        env_cfg: task, camera, image size and render quality.
+        out_path: the HDF5 file (written to a temporary name, renamed when complete).
+        progress: show a tqdm bar on the console.
+
+    Returns:
+        Stats: task, n_episodes (kept), n_tries, success_rate (of the expert), n_frames, seconds,
+        frames_per_s (rendered frames, all tries).
+
+    Raises:
+        RuntimeError: if no try succeeded. Fewer than ``n_episodes`` successes is logged as a warning and
+        recorded in the attributes (``n_episodes`` < ``n_episodes_requested``).
+    """
+    import h5py
+    from tqdm.auto import tqdm
+
+    from afa.envs import VisuomotorEnv
+
+    t0 = time.perf_counter()
+    kept_tries: list[int] = []
+    offsets = [0]
+    n_tries = 0
+    with atomic_path(out_path) as tmp, h5py.File(tmp, "w") as f, VisuomotorEnv(env_cfg, masks=True) as env:
+        _create_datasets(f, env_cfg.image_size, cfg.max_steps)
+        bar = tqdm(total=cfg.n_episodes, desc=f"demos {env_cfg.task}", unit="demo", disable=not progress)
+        for index in range(cfg.max_tries):
+            ep = _run_episode(env, index, cfg.max_steps)
+            n_tries += 1
+            ok = bool(ep["success"].any())
+            log.info(
+                "%s try %d (layout seed %d): %s",
+                env_cfg.task,
+                index,
+                layout_seed(env_cfg.task, "train", index),
+                "success" if ok else "failure",
+            )
+            if ok:
+                _append(f, ep, len(kept_tries))
+                kept_tries.append(index)
+                offsets.append(offsets[-1] + len(ep["actions"]))
+                bar.update(1)
+            bar.set_postfix(tries=n_tries)
+            if len(kept_tries) == cfg.n_episodes:
+                break
+        bar.close()
+        if not kept_tries:
+            raise RuntimeError(f"the scripted expert failed all {n_tries} tries of {env_cfg.task}")
+        if len(kept_tries) < cfg.n_episodes:
+            log.warning(
+                "%s: only %d of %d demos succeeded in %d tries",
+                env_cfg.task,
+                len(kept_tries),
+                cfg.n_episodes,
+                n_tries,
+            )
+        eps = f.create_group("episodes")
+        eps.create_dataset("offsets", data=np.asarray(offsets, np.int64))
+        eps.create_dataset("layout_index", data=np.asarray(kept_tries, np.int32))
+        eps.create_dataset(
+            "layout_seed",
+            data=np.asarray([layout_seed(env_cfg.task, "train", i) for i in kept_tries], np.int64),
+        )
+        f.attrs.update(
+            {
+                "task": env_cfg.task,
+                "camera": env_cfg.camera,
+                "image_size": env_cfg.image_size,
+                "shadows": env_cfg.shadows,
+                "multisample": env_cfg.multisample,
+                "n_episodes": len(kept_tries),
+                "n_episodes_requested": cfg.n_episodes,
+                "n_tries": n_tries,
+                "max_steps": cfg.max_steps,
+                "metaworld_version": metadata.version("metaworld"),
+                "mujoco_version": metadata.version("mujoco"),
+                "config": json.dumps({"demos": asdict(cfg), "env": env_cfg.to_dict()}, sort_keys=True),
+                "afa_version": afa.__version__,
+                "mask_labels": json.dumps({"0": "scene", "1": "robot", "2": "object"}),
+            }
+        )
+    seconds = time.perf_counter() - t0
+    stats = {
+        "task": env_cfg.task,
+        "n_episodes": len(kept_tries),
+        "n_tries": n_tries,
+        "success_rate": len(kept_tries) / n_tries,
+        "n_frames": offsets[-1],
+        "seconds": round(seconds, 2),
+        "frames_per_s": round(n_tries * cfg.max_steps / seconds, 2),
+    }
+    log.info("demos %s: %s", env_cfg.task, stats)
+    return stats
