@@ -1,0 +1,233 @@
+"""The behaviour-cloning policy of the paper: pooling -> 4-layer MLP -> tanh mean of a fixed-std Gaussian.
+
+    mean = tanh(MLP([pool(tokens, global), (proprio - mu) / sigma]))      MLP: 4 Linear layers, ReLU
+Training minimises the squared error between expert actions and ``mean``; at evaluation ``act`` samples
+the Gaussian N(mean, action_std^2) truncated to [-1, 1]^k (or returns the mean with deterministic=True).
+Proprioception is normalised with the training split's statistics, kept as buffers (and in the
+checkpoint's config), so a loaded policy needs nothing else.
+"""
+
+from __future__ import annotations
+
+import os
+from collections.abc import Mapping, Sequence
+from typing import Any
+
+import numpy as np
+import torch
+from torch import nn
+
+from afa.io import atomic_path
+from afa.pooling import Pooling, create_pooling
+
+__all__ = ["Policy", "save_policy", "load_policy", "truncated_normal", "check_features_match"]
+
+CHECKPOINT_FORMAT = 1
+
+
+def truncated_normal(
+    mean: torch.Tensor,
+    std: float,
+    low: float = -1.0,
+    high: float = 1.0,
+    generator: torch.Generator | None = None,
+) -> torch.Tensor:
+    """Sample N(mean, std^2) truncated to [low, high] elementwise by inverting the CDF (exact, no rejection).
+
+    Computed in float64 so that means far in a tail still sample correctly; the result is clamped to the
+    bounds against the last rounding error and returned in ``mean``'s dtype.
+    """
+    if not std > 0:
+        raise ValueError(f"truncated_normal: std must be > 0, got {std}")
+    m = mean.detach().double()
+    a = torch.special.ndtr((low - m) / std)
+    b = torch.special.ndtr((high - m) / std)
+    u = torch.rand(m.shape, generator=generator, dtype=torch.float64, device="cpu").to(m.device)
+    p = (a + u * (b - a)).clamp(torch.finfo(torch.float64).tiny, 1.0 - torch.finfo(torch.float64).eps)
+    x = m + std * torch.special.ndtri(p)
+    return x.clamp(low, high).to(mean.dtype)
+
+
+class Policy(nn.Module):
+    """Pooling + MLP policy.
+
+    Args:
+        pooling: a Pooling from ``afa.pooling.create_pooling``.
+        proprio_dim, action_dim: 4 and 4 in MetaWorld (hand xyz + gripper; dx, dy, dz, grip).
+        hidden: widths of the 3 hidden layers (4 Linear layers in all).
+        action_std: fixed standard deviation of the action Gaussian.
+    """
+
+    def __init__(
+        self,
+        pooling: Pooling,
+        proprio_dim: int = 4,
+        action_dim: int = 4,
+        hidden: Sequence[int] = (256, 256, 256),
+        action_std: float = 0.1,
+    ) -> None:
+        super().__init__()
+        if not action_std > 0:
+            raise ValueError(f"Policy: action_std must be > 0, got {action_std}")
+        if len(hidden) < 1 or any(int(h) < 1 for h in hidden):
+            raise ValueError(f"Policy: hidden must be positive widths, got {hidden}")
+        self.pooling = pooling
+        self.proprio_dim = int(proprio_dim)
+        self.action_dim = int(action_dim)
+        self.hidden = tuple(int(h) for h in hidden)
+        self.action_std = float(action_std)
+        widths = [pooling.out_features + self.proprio_dim, *self.hidden, self.action_dim]
+        layers: list[nn.Module] = []
+        for k in range(len(widths) - 1):
+            layers.append(nn.Linear(widths[k], widths[k + 1]))
+            if k < len(widths) - 2:
+                layers.append(nn.ReLU())
+        self.mlp = nn.Sequential(*layers)
+        self.register_buffer("proprio_mean", torch.zeros(self.proprio_dim))
+        self.register_buffer("proprio_std", torch.ones(self.proprio_dim))
+
+    def set_proprio_stats(self, mean: torch.Tensor, std: torch.Tensor) -> None:
+        """Store the training split's proprio mean/std (std floored at 1e-6: constant dims stay finite)."""
+        self.proprio_mean.copy_(torch.as_tensor(mean, dtype=torch.float32))
+        self.proprio_std.copy_(torch.as_tensor(std, dtype=torch.float32).clamp_min(1e-6))
+
+    def forward(
+        self,
+        tokens: torch.Tensor | None,
+        global_feat: torch.Tensor,
+        proprio: torch.Tensor,
+        return_attention: bool = False,
+    ) -> torch.Tensor | tuple[torch.Tensor, torch.Tensor | None]:
+        """Action mean (B, action_dim) in [-1, 1]; with ``return_attention`` also (B, heads, L) or None.
+
+        Args:
+            tokens: (B, L, C) local tokens (float16 caches are cast to the model's dtype here), or None
+                for the ``pvr`` pooling.
+            global_feat: (B, C); proprio: (B, proprio_dim) raw (normalised inside).
+        """
+        dtype = self.proprio_mean.dtype
+        if tokens is not None:
+            tokens = tokens.to(dtype)
+        z = self.pooling(tokens, global_feat.to(dtype), return_attention=return_attention)  # (B, D)
+        p = (proprio.to(dtype) - self.proprio_mean) / self.proprio_std
+        mean = torch.tanh(self.mlp(torch.cat([z, p], dim=-1)))
+        if return_attention:
+            return mean, self.pooling.last_attention
+        return mean
+
+    @torch.no_grad()
+    def act(
+        self,
+        tokens: torch.Tensor | None,
+        global_feat: torch.Tensor,
+        proprio: torch.Tensor,
+        generator: torch.Generator | None = None,
+        deterministic: bool = False,
+    ) -> torch.Tensor:
+        """Actions (B, action_dim): a truncated-Gaussian sample in [-1, 1]^k, or the mean if deterministic.
+
+        ``generator`` is a CPU torch.Generator (the evaluation seeds it per rollout).
+        """
+        mean = self.forward(tokens, global_feat, proprio)
+        if deterministic:
+            return mean
+        return truncated_normal(mean, self.action_std, -1.0, 1.0, generator=generator)
+
+    def model_config(self) -> dict[str, Any]:
+        """Plain dict that rebuilds this module's architecture (part of the checkpoint config)."""
+        g = self.pooling.grid
+        return {
+            "pooling": self.pooling.name,
+            "pooling_kwargs": self.pooling.extra_kwargs(),
+            "in_features": self.pooling.in_features,
+            "grid": None if g is None else [int(g[0]), int(g[1])],
+            "out_features": self.pooling.out_features,
+            "proprio_dim": self.proprio_dim,
+            "action_dim": self.action_dim,
+            "hidden": list(self.hidden),
+            "action_std": self.action_std,
+            "proprio_mean": [float(v) for v in self.proprio_mean.tolist()],
+            "proprio_std": [float(v) for v in self.proprio_std.tolist()],
+        }
+
+
+def _plain_config(v: Any, key: str = "config") -> Any:
+    """Convert to the plain types ``weights_only`` loading accepts (str, int, float, bool, None, list, dict)."""
+    if v is None or type(v) in (bool, int, float, str):
+        return v
+    if isinstance(v, bool | np.bool_):
+        return bool(v)
+    if isinstance(v, int | np.integer):
+        return int(v)
+    if isinstance(v, float | np.floating):
+        return float(v)
+    if isinstance(v, str | os.PathLike):
+        return str(v)
+    if isinstance(v, np.ndarray):
+        return _plain_config(v.tolist(), key)
+    if isinstance(v, Mapping):
+        return {str(k): _plain_config(x, f"{key}.{k}") for k, x in v.items()}
+    if isinstance(v, list | tuple):
+        return [_plain_config(x, f"{key}[{i}]") for i, x in enumerate(v)]
+    raise TypeError(f"save_policy: {key} has a {type(v).__name__}; a checkpoint config holds plain values only")
+
+
+def save_policy(path: str | os.PathLike, policy: Policy, config: Mapping[str, Any]) -> None:
+    """Write ``{"state_dict", "config"}`` atomically; ``config`` (pvr, task, seed, feature attrs, ...)
+    is merged with the architecture (``policy.model_config()``, which wins on conflicts).
+
+    Everything is tensors and plain Python values, so ``torch.load(weights_only=True)`` reads it.
+    """
+    cfg = _plain_config({**dict(config), **policy.model_config(), "format": CHECKPOINT_FORMAT})
+    state = {k: v.detach().cpu().clone() for k, v in policy.state_dict().items()}
+    with atomic_path(path) as tmp:
+        torch.save({"state_dict": state, "config": cfg}, tmp)
+
+
+def load_policy(path: str | os.PathLike, map_location: str | torch.device = "cpu") -> tuple[Policy, dict[str, Any]]:
+    """Rebuild a Policy (eval mode) from a checkpoint written by ``save_policy``; returns (policy, config)."""
+    ckpt = torch.load(path, map_location=map_location, weights_only=True)
+    if not isinstance(ckpt, dict) or "state_dict" not in ckpt or "config" not in ckpt:
+        raise ValueError(f"{path} is not a policy checkpoint (expected keys 'state_dict' and 'config')")
+    cfg = ckpt["config"]
+    pooling = create_pooling(cfg["pooling"], cfg["in_features"], cfg["grid"], **cfg["pooling_kwargs"])
+    policy = Policy(
+        pooling,
+        proprio_dim=cfg["proprio_dim"],
+        action_dim=cfg["action_dim"],
+        hidden=cfg["hidden"],
+        action_std=cfg["action_std"],
+    )
+    policy.load_state_dict(ckpt["state_dict"], strict=True)
+    policy.to(map_location).eval()
+    return policy, cfg
+
+
+def check_features_match(config: Mapping[str, Any], pvr_name: str, embed_dim: int, grid: Sequence[int] | None,
+                         random_init: bool | None = None, weights_sha256: str | None = None) -> None:
+    """Raise ValueError if a PVR (name, C, grid, random_init, weights) is not the one the policy was trained on.
+
+    ``config`` is a checkpoint config; its ``features_attrs`` are the feature cache's attrs at training.
+    """
+    fa = config.get("features_attrs", {})
+    expected = {
+        "pvr": config.get("pvr"),
+        "embed_dim": config.get("in_features"),
+        "grid": None if config.get("grid") is None else list(config["grid"]),
+        "random_init": fa.get("random_init"),
+        "weights_sha256": fa.get("weights_sha256"),
+    }
+    given = {
+        "pvr": pvr_name,
+        "embed_dim": int(embed_dim),
+        "grid": None if grid is None else [int(v) for v in grid],
+        "random_init": random_init,
+        "weights_sha256": weights_sha256,
+    }
+    bad = [
+        f"{k}: policy trained on {expected[k]!r}, given {given[k]!r}"
+        for k in expected
+        if given[k] is not None and expected[k] is not None and expected[k] != given[k]
+    ]
+    if bad:
+        raise ValueError("the PVR does not match the policy's training features: " + "; ".join(bad))

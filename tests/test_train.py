@@ -1,0 +1,193 @@
+"""Training stage: multi-seed == single-seed, determinism, validation split, bad input, outputs."""
+
+from __future__ import annotations
+
+import csv
+import math
+
+import h5py
+import numpy as np
+import pytest
+import torch
+
+from afa.policy import load_policy
+from afa.pooling import list_poolings
+from afa.train import TrainConfig, fit, load_training_data, lr_at, split_episodes, train_policies
+
+C, GRID, EPISODES, STEPS_PER_EP = 16, (3, 4), 6, 20
+
+
+def write_synthetic(tmp_path, *, grid=GRID, c=C, episodes=EPISODES, steps=STEPS_PER_EP, seed=0, tokens_l=None):
+    """A feature cache + demos pair in the design's layout, with actions a smooth function of the inputs."""
+    rng = np.random.default_rng(seed)
+    n = episodes * steps
+    L = tokens_l if tokens_l is not None else grid[0] * grid[1]
+    tokens = rng.normal(size=(n, L, c)).astype(np.float16)
+    glob = tokens.astype(np.float32).mean(1) * 3.0
+    proprio = rng.normal(size=(n, 4)).astype(np.float32)
+    w = rng.normal(size=(c, 4)) / math.sqrt(c)
+    actions = np.tanh(glob @ w + 0.3 * proprio).astype(np.float32)
+    episode = np.repeat(np.arange(episodes), steps).astype(np.int32)
+    step = np.tile(np.arange(steps), episodes).astype(np.int32)
+    feat, demos = tmp_path / "feat.h5", tmp_path / "demos.h5"
+    with h5py.File(feat, "w") as f:
+        f["global"], f["tokens"], f["episode"], f["step"] = glob, tokens, episode, step
+        f.attrs.update(pvr="synthetic", label="Synthetic", random_init=True, embed_dim=c, grid=np.array(grid),
+                       num_prefix_tokens=1, weights_sha256="", preprocessing="{}")
+    with h5py.File(demos, "w") as d:
+        d["proprio"], d["actions"], d["episode"], d["step"] = proprio, actions, episode, step
+        d.attrs["task"] = "button-press-wall-v3"
+    return feat, demos
+
+
+def small_cfg(**kw) -> TrainConfig:
+    base = dict(steps=30, batch_size=16, lr=3e-3, warmup_steps=5, hidden=(32, 32, 32), val_fraction=0.2,
+                tl_tokens=2, ss_keypoints=4, eval_every=10, pooling_kwargs={})
+    base.update(kw)
+    return TrainConfig(**base)
+
+
+def _afa_kwargs(pooling: str) -> dict:
+    return {"head_dim": 8} if pooling == "afa" else {}
+
+
+@pytest.mark.parametrize("pooling", ["pvr", "ss", "tl", "afa"])
+def test_multi_seed_matches_single_seed(tmp_path, pooling):
+    feat, demos = write_synthetic(tmp_path)
+    data = load_training_data(feat, demos)
+    cfg = small_cfg(pooling_kwargs=_afa_kwargs(pooling))
+    together = fit(data, pooling, [3, 7, 11], cfg, batched=True, progress=False)
+    alone = fit(data, pooling, [7], cfg, batched=False, progress=False)[0]
+    a, b = together[1].policy.state_dict(), alone.policy.state_dict()
+    # Batched (vmapped) kernels may sum in another order than the unbatched ones. On the development
+    # machine pvr/ss/afa come out bit-identical and tl (its conv is batched as a grouped conv) within
+    # 2e-7 after 30 Adam steps; the tolerance leaves room for other BLAS builds and thread counts.
+    for k in a:
+        torch.testing.assert_close(a[k], b[k], rtol=1e-5, atol=1e-6, msg=f"{pooling}: {k}")
+    for ra, rb in zip(together[1].curve, alone.curve):
+        assert ra["train_loss"] == pytest.approx(rb["train_loss"], rel=1e-5)
+        assert ra["val_loss"] == pytest.approx(rb["val_loss"], rel=1e-5)
+    # seeds differ from each other
+    assert not torch.equal(together[0].policy.state_dict()["mlp.0.weight"], a["mlp.0.weight"])
+
+
+@pytest.mark.parametrize("batched", [False, True])
+def test_same_seed_same_weights_bit_for_bit(tmp_path, batched):
+    feat, demos = write_synthetic(tmp_path)
+    data = load_training_data(feat, demos)
+    cfg = small_cfg(steps=10, pooling_kwargs={"head_dim": 8})
+    seeds = [1, 2] if batched else [1]
+    r1 = fit(data, "afa", seeds, cfg, batched=batched, progress=False)
+    r2 = fit(data, "afa", seeds, cfg, batched=batched, progress=False)
+    for x, y in zip(r1, r2):
+        sa, sb = x.policy.state_dict(), y.policy.state_dict()
+        assert all(torch.equal(sa[k], sb[k]) for k in sa)
+        assert x.curve == y.curve
+
+
+def test_overfits_tiny_dataset(tmp_path):
+    feat, demos = write_synthetic(tmp_path, episodes=2, steps=16)
+    data = load_training_data(feat, demos)
+    cfg = small_cfg(steps=300, batch_size=32, lr=3e-3, warmup_steps=10, val_fraction=0.0, eval_every=50,
+                    hidden=(64, 64, 64))
+    res = fit(data, "pvr", [0], cfg, progress=False)[0]
+    first, last = res.curve[0]["train_loss"], res.curve[-1]["train_loss"]
+    with torch.no_grad():
+        pred = res.policy(None, data.global_feat, data.proprio)
+    mse = float(((pred - data.actions) ** 2).mean())
+    var = float(data.actions.var())
+    assert last < first / 5 and mse < 0.05 * var, (first, last, mse, var)
+
+
+def test_train_policies_writes_outputs(tmp_path):
+    feat, demos = write_synthetic(tmp_path)
+    cfg = small_cfg(steps=20)
+    outs = [tmp_path / "out" / f"seed{s}" for s in (0, 1)]
+    configs = train_policies(feat, demos, "ss", [0, 1], cfg, outs, progress=False)
+    for s, out, cfg_s in zip((0, 1), outs, configs):
+        assert {p.name for p in out.iterdir()} == {"policy.pt", "train_curve.csv", "train_curve.png"}
+        policy, config = load_policy(out / "policy.pt")
+        for key in ("pvr", "pooling", "task", "seed", "pooling_kwargs", "in_features", "grid", "hidden",
+                    "action_std", "proprio_mean", "proprio_std", "features_attrs"):
+            assert key in config, key
+        assert config["seed"] == s and config["pvr"] == "synthetic" and config["task"] == "button-press-wall-v3"
+        assert config["grid"] == list(GRID) and config["pooling_kwargs"]["keypoints"] == 4
+        assert config["features_attrs"]["embed_dim"] == C
+        assert cfg_s["seed"] == s
+        rows = list(csv.DictReader(open(out / "train_curve.csv")))
+        assert [int(r["step"]) for r in rows] == [10, 20]
+        assert all(math.isfinite(float(r["val_loss"])) for r in rows)
+    assert not list((tmp_path / "out").rglob(".*tmp*"))
+
+
+def test_validation_split_by_episode_is_deterministic():
+    episode = np.repeat(np.arange(10), 5)
+    tr, va = split_episodes(episode, 0.2)
+    tr2, va2 = split_episodes(episode, 0.2)
+    assert np.array_equal(va, va2) and np.array_equal(tr, tr2)
+    assert set(np.unique(episode[va])) == {0, 9}
+    assert not set(episode[tr]) & set(episode[va])
+    assert len(tr) + len(va) == len(episode)
+    assert len(split_episodes(episode, 0.0)[1]) == 0
+    assert len(split_episodes(np.zeros(5, int), 0.5)[1]) == 0  # one episode: never all to validation
+
+
+def test_lr_schedule():
+    cfg = TrainConfig(steps=100, warmup_steps=10, lr=1.0)
+    assert lr_at(0, cfg) == pytest.approx(0.1) and lr_at(9, cfg) == pytest.approx(1.0)
+    assert lr_at(10, cfg) == pytest.approx(1.0) and lr_at(55, cfg) == pytest.approx(0.5)
+    assert lr_at(99, cfg) < 0.001
+
+
+@pytest.mark.parametrize(
+    "kw", [dict(steps=0), dict(batch_size=-1), dict(lr=0.0), dict(warmup_steps=10, steps=5), dict(val_fraction=1.0),
+           dict(hidden=()), dict(action_std=0), dict(device="tpu"), dict(ss_keypoints=-1), dict(lr=float("nan"))]
+)
+def test_config_validation(kw):
+    with pytest.raises(ValueError, match="TrainConfig"):
+        TrainConfig(**kw)
+
+
+def test_unknown_pooling_lists_known(tmp_path):
+    feat, demos = write_synthetic(tmp_path)
+    with pytest.raises(ValueError) as e:
+        train_policies(feat, demos, "maxpool", [0], small_cfg(), [tmp_path / "o"], progress=False)
+    for name in list_poolings():
+        assert name in str(e.value)
+
+
+def test_ss_on_non_grid_tokens_fails_before_training(tmp_path):
+    feat, demos = write_synthetic(tmp_path, tokens_l=11)  # 11 tokens, grid attr says 3 x 4
+    with pytest.raises(ValueError, match="grid"):
+        train_policies(feat, demos, "ss", [0], small_cfg(), [tmp_path / "o"], progress=False)
+    assert not (tmp_path / "o").exists()
+
+
+def test_non_finite_features_raise(tmp_path):
+    feat, demos = write_synthetic(tmp_path)
+    with h5py.File(feat, "r+") as f:
+        t = f["tokens"][...]
+        t[5, 2, 3] = np.nan
+        f["tokens"][...] = t
+    with pytest.raises(ValueError, match="NaN or inf.*frame 5"):
+        train_policies(feat, demos, "afa", [0], small_cfg(), [tmp_path / "o"], progress=False)
+    # the pvr pooling never reads the tokens, so it still trains
+    train_policies(feat, demos, "pvr", [0], small_cfg(steps=2, warmup_steps=0, eval_every=1), [tmp_path / "o"], progress=False)
+
+
+def test_nan_loss_stops_with_clear_error(tmp_path):
+    feat, demos = write_synthetic(tmp_path)
+    data = load_training_data(feat, demos)
+    data.global_feat[40:60] = float("nan")  # past the file check: the loss guard must stop the run
+    for batched in (False, True):
+        with pytest.raises(FloatingPointError, match="NaN/inf at step"):
+            fit(data, "pvr", [0, 1], small_cfg(), batched=batched, progress=False)
+
+
+def test_mismatched_demos_raise(tmp_path):
+    feat, _ = write_synthetic(tmp_path)
+    other = tmp_path / "other"
+    other.mkdir()
+    _, demos = write_synthetic(other, episodes=EPISODES + 1)
+    with pytest.raises(ValueError, match="does not match"):
+        load_training_data(feat, demos)
