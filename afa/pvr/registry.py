@@ -1,0 +1,176 @@
+"""PVR registry: ``register_pvr``, ``get_spec``, ``list_pvrs``, ``create_pvr``.
+
+An entry (``PVRSpec``) says how to build the architecture with timm, how to map its publisher's
+checkpoint keys, its preprocessing, and what it is (label, objective, data, source, licence) for
+Table I. The entries themselves live in ``afa.pvr.zoo``.
+"""
+
+from __future__ import annotations
+
+import logging
+import os
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass, field
+from typing import Any
+
+import torch
+from torch import nn
+
+from afa.pvr import weights as W
+from afa.pvr.base import CNNPVR, PVR, Preprocessing, ScaledInput, ViTPVR
+
+log = logging.getLogger(__name__)
+
+__all__ = ["PVRSpec", "register_pvr", "get_spec", "list_pvrs", "create_pvr", "weights_present"]
+
+KeyMap = Callable[[Mapping[str, Any], nn.Module], Mapping[str, Any]]
+
+
+@dataclass(frozen=True)
+class PVRSpec:
+    """One registry entry.
+
+    Attributes:
+        name: registry key (= config value = folder name).
+        label: human name, e.g. "DINOv2 ViT-B/14".
+        arch, objective, data, source, licence: Table I columns (source = the paper / repository).
+        robotics: trained for robotics (VC-1, VIP, R3M, VFS-style video data count as robotics only
+            when the publisher says so).
+        family: "vit" or "cnn".
+        timm_name, timm_kwargs: the architecture, built with ``timm.create_model``.
+        prep: preprocessing (size, mean/std, value range).
+        key_map: publisher checkpoint -> our state_dict (``afa.pvr.weights.map_*``); None for controls.
+        random_init: a random-weight control (no weight file, fixed seed).
+        scaled_input: the network takes 0-255 input and normalises itself (R3M, VIP).
+        tokens: the token layout, in words.
+    """
+
+    name: str
+    label: str
+    arch: str
+    objective: str
+    data: str
+    source: str
+    licence: str
+    robotics: bool
+    family: str
+    timm_name: str
+    prep: Preprocessing
+    key_map: KeyMap | None = None
+    timm_kwargs: dict[str, Any] = field(default_factory=dict)
+    random_init: bool = False
+    scaled_input: bool = False
+    tokens: str = ""
+
+    def build(self) -> nn.Module:
+        """The bare architecture with random weights (seeded: the same weights on every call)."""
+        import timm
+
+        from afa.utils import stable_hash
+
+        with torch.random.fork_rng(devices=[]):
+            torch.manual_seed(stable_hash("pvr", self.name))
+            net = timm.create_model(self.timm_name, pretrained=False, **self.timm_kwargs)
+        return ScaledInput(net) if self.scaled_input else net
+
+
+_REGISTRY: dict[str, PVRSpec] = {}
+
+
+def register_pvr(spec: PVRSpec) -> PVRSpec:
+    """Add an entry; a duplicate name raises."""
+    if spec.name in _REGISTRY:
+        raise ValueError(f"PVR {spec.name!r} is already registered")
+    if spec.family not in ("vit", "cnn"):
+        raise ValueError(f"PVR {spec.name!r}: family must be 'vit' or 'cnn', got {spec.family!r}")
+    _REGISTRY[spec.name] = spec
+    return spec
+
+
+def _ensure_zoo() -> None:
+    import afa.pvr.zoo  # noqa: F401  (registers the entries)
+
+
+def list_pvrs() -> list[str]:
+    _ensure_zoo()
+    return list(_REGISTRY)
+
+
+def get_spec(name: str) -> PVRSpec:
+    _ensure_zoo()
+    if name not in _REGISTRY:
+        raise KeyError(f"unknown PVR {name!r}; known PVRs: {', '.join(_REGISTRY)}")
+    return _REGISTRY[name]
+
+
+def weights_present(name: str, weights_dir: str | os.PathLike = "resources/weights") -> bool | None:
+    """True/False whether the weight file is on disk; None for random-init controls."""
+    spec = get_spec(name)
+    if spec.random_init:
+        return None
+    try:
+        W.resolve_weights(W.manifest_entry(name), weights_dir)
+        return True
+    except FileNotFoundError:
+        return False
+
+
+def _wrap(spec: PVRSpec, model: nn.Module, random_init: bool, sha: str | None) -> PVR:
+    label = spec.label + (" (random init)" if random_init and "(random init)" not in spec.label else "")
+    common = dict(random_init=random_init, weights_sha256=sha)
+    if spec.family == "vit":
+        return ViTPVR(
+            spec.name,
+            label,
+            model,
+            spec.prep,
+            embed_dim=model.embed_dim,
+            grid=tuple(model.patch_embed.grid_size),
+            num_prefix_tokens=model.num_prefix_tokens,
+            num_heads=model.blocks[-1].attn.num_heads,
+            **common,
+        )
+    net = model.net if isinstance(model, ScaledInput) else model
+    reduction = net.feature_info[-1]["reduction"]
+    grid = (spec.prep.size[0] // reduction, spec.prep.size[1] // reduction)
+    return CNNPVR(spec.name, label, model, spec.prep, embed_dim=net.num_features, grid=grid, **common)
+
+
+def create_pvr(
+    name: str,
+    weights_dir: str | os.PathLike = "resources/weights",
+    device: str | torch.device = "cpu",
+    *,
+    pretrained: bool = True,
+    manifest: str | os.PathLike | None = None,
+) -> PVR:
+    """Build a frozen PVR by registry name and load its weights.
+
+    Args:
+        name: registry key (``list_pvrs()``).
+        weights_dir: folder holding the weight files named in the manifest.
+        device: torch device ("cpu", "cuda", ...).
+        pretrained: False builds the architecture with seeded random weights (labelled "random init").
+        manifest: alternative manifest file (tests).
+
+    Raises:
+        KeyError: unknown name (lists the known ones).
+        MissingWeightsError: the weight file is absent (names the file, its source and destination).
+        ChecksumError: the file's sha256 differs from the manifest's (gives both).
+    """
+    spec = get_spec(name)
+    random_init = spec.random_init or not pretrained
+    sha = None
+    sd = None
+    if not random_init:
+        entry = W.manifest_entry(name, manifest)
+        path = W.resolve_weights(entry, weights_dir)  # raises before any work
+        sha = W.verify_file(path, entry.sha256)
+        sd = W.read_state_dict(path)
+    model = spec.build()
+    if sd is not None:
+        assert spec.key_map is not None, f"{name}: pretrained entry without key_map"
+        target = model.net if isinstance(model, ScaledInput) else model
+        W.load_into(target, spec.key_map(sd, target), name)
+        log.info("%s: loaded weights (sha256 %s)", name, sha)
+    return _wrap(spec, model, random_init, sha).to(device)
