@@ -54,9 +54,6 @@ class SpatialSoftmax(Pooling):
             self.log_temperature = nn.Parameter(log_t)
         else:
             self.register_buffer("log_temperature", log_t)
-        h, w = self.grid
-        ys, xs = torch.meshgrid(torch.linspace(-1.0, 1.0, h), torch.linspace(-1.0, 1.0, w), indexing="ij")
-        self.register_buffer("pos", torch.stack([xs.reshape(-1), ys.reshape(-1)], dim=1))  # (L, 2): (x, y)
         self.out_features = 2 * n_maps
 
     def extra_kwargs(self) -> dict[str, Any]:
@@ -66,11 +63,19 @@ class SpatialSoftmax(Pooling):
             "learnable_temperature": self.learnable_temperature,
         }
 
+    def positions(self, dtype: torch.dtype, device: torch.device | str = "cpu") -> torch.Tensor:
+        """(L, 2) coordinates (x_j, y_i) of the row-major tokens on linspace(-1, 1), made in ``dtype``."""
+        h, w = self.grid  # type: ignore[misc]
+        ys = torch.linspace(-1.0, 1.0, h, dtype=dtype, device=device)
+        xs = torch.linspace(-1.0, 1.0, w, dtype=dtype, device=device)
+        yy, xx = torch.meshgrid(ys, xs, indexing="ij")
+        return torch.stack([xx.reshape(-1), yy.reshape(-1)], dim=1)
+
     def pool(self, tokens: torch.Tensor | None, global_feat: torch.Tensor) -> tuple[torch.Tensor, None]:
         if tokens is None:
             raise ValueError("pooling 'ss' needs the local tokens")
         feats = self.proj(tokens) if self.proj is not None else tokens  # (B, L, K)
         logits = feats / self.log_temperature.exp()
         s = torch.softmax(logits, dim=-2)  # softmax over the L = h*w locations, per map
-        coords = torch.einsum("...lk,ld->...kd", s, self.pos.to(s.dtype))  # (B, K, 2): (E[x], E[y])
+        coords = torch.einsum("...lk,ld->...kd", s, self.positions(s.dtype, s.device))  # (B, K, 2): (E[x], E[y])
         return coords.flatten(-2), None  # (B, 2K): x1, y1, x2, y2, ...
