@@ -13,9 +13,3 @@ def box_env():
     env = VisuomotorEnv(EnvConfig("box-close-v3", image_size=64, shadows=False), masks=True)
     yield env
     env.close()
-
-
-def pytest_collection_modifyitems(items):
-    # MetaWorld's scripted policies warn on every action that they exceed [-1, 1] (the env clips)
-    for item in items:
-        item.add_marker(pytest.mark.filterwarnings("ignore:Constant"))

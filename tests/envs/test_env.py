@@ -5,6 +5,9 @@ import pytest
 
 from afa.envs import EnvConfig, VisuomotorEnv
 
+# MetaWorld's scripted policies warn on every action beyond [-1, 1] (the env clips)
+pytestmark = pytest.mark.filterwarnings("ignore:Constant")
+
 
 def project(env, point):
     """Pixel (row, col) of a world point in the env's image, by the pinhole model of its camera.
@@ -111,3 +114,20 @@ def test_step_before_reset_raises():
     with VisuomotorEnv(EnvConfig("drawer-open-v3", image_size=32, shadows=False)) as env:
         with pytest.raises(RuntimeError, match="reset"):
             env.step(np.zeros(4))
+
+
+def test_missing_gl_backend_names_the_fix():
+    import os
+    import subprocess
+    import sys
+
+    code = (
+        "from afa.envs import EnvConfig, VisuomotorEnv\n"
+        "env = VisuomotorEnv(EnvConfig('drawer-open-v3', image_size=32))\n"
+        "try:\n    env.render()\nexcept Exception as e:\n    print(type(e).__name__, e)\n"
+    )
+    envvars = {k: v for k, v in os.environ.items() if k not in ("DISPLAY", "WAYLAND_DISPLAY")}
+    envvars["MUJOCO_GL"] = "glfw"  # no display here: context creation must fail
+    out = subprocess.run([sys.executable, "-c", code], env=envvars, capture_output=True, text=True).stdout
+    assert out.startswith("GLBackendError")
+    assert "MUJOCO_GL=egl" in out and "libegl1" in out and "libosmesa6" in out

@@ -4,6 +4,9 @@ import pytest
 from afa.envs.perturb import DOMAINS, LIGHTING_RANGES, sample_scene
 from afa.envs.textures import TEXTURES, make_texture
 
+# MetaWorld's scripted policies warn on every action beyond [-1, 1] (the env clips)
+pytestmark = pytest.mark.filterwarnings("ignore:Constant")
+
 
 def test_lighting_samples_stay_in_the_paper_ranges():
     for i in range(200):
