@@ -21,7 +21,7 @@ import json
 import logging
 import math
 import time
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -241,6 +241,7 @@ def run_rollouts(
     progress: bool = True,
     timings: dict[str, float] | None = None,
     keep_frames: bool = True,
+    env_factory: Callable[[Any], Any] | None = None,
 ) -> list[RolloutResult]:
     """Run every (domain, rollout) of ``cfg`` with ``n_envs`` environments in lockstep.
 
@@ -253,6 +254,8 @@ def run_rollouts(
         timings: if given, seconds spent per component are added to it: ``reset`` (layout, scene,
             first render), ``env_step`` (physics + render), ``pvr``, ``policy``, ``sample``.
         keep_frames: keep a few frames of rollout 0 of each domain (for the report's strip).
+        env_factory: builds one environment from ``env_cfg`` (default ``afa.envs.VisuomotorEnv``; tests
+            pass a subclass that injects simulator faults).
 
     Returns:
         One ``RolloutResult`` per rollout, ordered by (domain as in ``cfg.domains``, rollout).
@@ -323,7 +326,7 @@ def run_rollouts(
     envs = []
     try:
         for _ in range(n_envs):
-            envs.append(VisuomotorEnv(env_cfg))
+            envs.append((env_factory or VisuomotorEnv)(env_cfg))
         slots = [_Slot(env=e) for e in envs]
         for s in slots:
             start(s)
@@ -355,9 +358,12 @@ def run_rollouts(
                 t["pvr"] += t1 - t0
                 t["policy"] += t2 - t1
                 t["sample"] += t3 - t2
+                finite = np.isfinite(actions).all(axis=1)
                 for k, s in enumerate(active):
                     t0 = time.perf_counter()
                     try:
+                        if not finite[k]:  # MuJoCo would silently reset on a NaN control: make it loud
+                            raise FloatingPointError(f"non-finite action from the policy: {actions[k].tolist()}")
                         obs, success = s.env.step(actions[k])
                     except Exception as exc:  # noqa: BLE001 - recorded, the job decides on the fraction
                         t["env_step"] += time.perf_counter() - t0
@@ -439,6 +445,8 @@ def evaluate_policy(
     out_frames_png: str | Path,
     weights_dir: str | Path = "resources/weights",
     progress: bool = True,
+    *,
+    env_factory: Callable[[Any], Any] | None = None,
 ) -> list[dict[str, Any]]:
     """Evaluate one trained policy in every domain of ``cfg``; write ``rollouts.csv`` and a frames strip.
 
@@ -451,6 +459,7 @@ def evaluate_policy(
         out_frames_png: destination of the frames strip.
         weights_dir: where the PVR's weight files live.
         progress: show a tqdm bar.
+        env_factory: see ``run_rollouts`` (fault-injection tests only).
 
     Returns:
         The rows written to ``out_csv``.
@@ -477,7 +486,10 @@ def evaluate_policy(
 
     timings: dict[str, float] = {}
     t0 = time.perf_counter()
-    results = run_rollouts(policy, pvr, env_cfg, cfg, seed=seed, device=device, progress=progress, timings=timings)
+    results = run_rollouts(
+        policy, pvr, env_cfg, cfg, seed=seed, device=device, progress=progress, timings=timings,
+        env_factory=env_factory,
+    )
     wall = time.perf_counter() - t0
     n_steps = sum(r.steps for r in results)
     log.info(
