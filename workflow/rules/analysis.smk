@@ -10,6 +10,8 @@ rule analysis_frames:
         "logs/analysis/frames/{task}.log",
     benchmark:
         "benchmarks/analysis/frames/{task}.tsv"
+    conda:
+        "../envs/afa.yaml"
     threads: 1
     resources:
         mem_mb=4000,
@@ -34,6 +36,8 @@ rule attention_metrics:
         "logs/analysis/metrics/{pvr}/{pooling}/{task}/seed{seed}.log",
     benchmark:
         "benchmarks/analysis/metrics/{pvr}/{pooling}/{task}/seed{seed}.tsv"
+    conda:
+        "../envs/afa.yaml"
     threads: 1
     resources:
         mem_mb=4000,
@@ -76,6 +80,8 @@ rule analysis_report:
         "logs/analysis/report.log",
     benchmark:
         "benchmarks/analysis/report.tsv"
+    conda:
+        "../envs/afa.yaml"
     threads: 1
     resources:
         mem_mb=4000,

@@ -60,6 +60,11 @@ def weight_file(pvr):
     return f"{config['weights_dir']}/{entry['file']}"
 
 
+def weights_target():
+    """Output pattern of the rule that fetches one weight file."""
+    return os.path.join(config["weights_dir"], "{filename}")
+
+
 def weight_inputs(wildcards):
     path = weight_file(wildcards.pvr)
     return [] if path is None else [path]

@@ -6,6 +6,8 @@ rule demos:
         "logs/demos/{task}.log",
     benchmark:
         "benchmarks/demos/{task}.tsv"
+    conda:
+        "../envs/afa.yaml"
     threads: 1
     resources:
         mem_mb=4000,
@@ -29,6 +31,8 @@ rule fig_scenes:
         "logs/fig_scenes.log",
     benchmark:
         "benchmarks/fig_scenes.tsv"
+    conda:
+        "../envs/afa.yaml"
     threads: 1
     resources:
         mem_mb=4000,
@@ -50,6 +54,8 @@ rule textures:
         "logs/textures.log",
     benchmark:
         "benchmarks/textures.tsv"
+    conda:
+        "../envs/afa.yaml"
     threads: 1
     resources:
         mem_mb=2000,

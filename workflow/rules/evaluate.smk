@@ -10,6 +10,8 @@ rule evaluate:
         "logs/evaluate/{pvr}/{pooling}/{task}/seed{seed}.log",
     benchmark:
         "benchmarks/evaluate/{pvr}/{pooling}/{task}/seed{seed}.tsv"
+    conda:
+        "../envs/afa.yaml"
     threads: 1
     resources:
         mem_mb=6000,

@@ -9,6 +9,8 @@ rule features:
         "logs/features/{pvr}/{task}.log",
     benchmark:
         "benchmarks/features/{pvr}/{task}.tsv"
+    conda:
+        "../envs/afa.yaml"
     threads: 2
     resources:
         mem_mb=8000,

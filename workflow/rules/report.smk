@@ -21,6 +21,8 @@ rule report:
         "logs/report.log",
     benchmark:
         "benchmarks/report.tsv"
+    conda:
+        "../envs/afa.yaml"
     threads: 1
     resources:
         mem_mb=2000,
@@ -39,6 +41,8 @@ rule table_pvrs:
         "logs/table_pvrs.log",
     benchmark:
         "benchmarks/table_pvrs.tsv"
+    conda:
+        "../envs/afa.yaml"
     threads: 1
     resources:
         mem_mb=1000,

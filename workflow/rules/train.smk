@@ -18,6 +18,8 @@ if config["train"]["multi_seed"]:
             "logs/train/{pvr}/{pooling}/{task}.log",
         benchmark:
             "benchmarks/train/{pvr}/{pooling}/{task}.tsv"
+        conda:
+            "../envs/afa.yaml"
         threads: 1
         resources:
             mem_mb=8000,
@@ -45,6 +47,8 @@ else:
             "logs/train/{pvr}/{pooling}/{task}/seed{seed}.log",
         benchmark:
             "benchmarks/train/{pvr}/{pooling}/{task}/seed{seed}.tsv"
+        conda:
+            "../envs/afa.yaml"
         threads: 1
         resources:
             mem_mb=8000,

@@ -12,17 +12,18 @@ rule weights:
 rule fetch_weight:
     """Download one weight file to a temporary name, verify its sha256, then rename it."""
     output:
-        protected(config["weights_dir"] + "/{filename}"),
+        protected(weights_target()),
     log:
         "logs/weights/{filename}.log",
     benchmark:
         "benchmarks/weights/{filename}.tsv"
+    conda:
+        "../envs/afa.yaml"
     threads: 1
     resources:
         mem_mb=2000,
         runtime=60,
     params:
         pvr=pvr_of_weight_file,
-        weights_dir=config["weights_dir"],
     script:
         "../scripts/fetch_weight.py"

@@ -1,7 +1,9 @@
 """Rule fetch_weight: download one PVR weight file, verify its sha256, rename it into place."""
 
+from pathlib import Path
+
 from afa.pvr.weights import fetch_weights
 from afa.utils import setup_logging
 
 setup_logging(snakemake.log[0])
-fetch_weights(snakemake.params.pvr, snakemake.params.weights_dir)
+fetch_weights(snakemake.params.pvr, Path(snakemake.output[0]).parent)
