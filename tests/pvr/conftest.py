@@ -1,0 +1,53 @@
+"""Shared helpers: each architecture is built once per test session (ViT-B builds are slow on 2 cores)."""
+
+from __future__ import annotations
+
+import copy
+import functools
+
+import pytest
+import torch
+
+from afa.pvr import get_spec
+from afa.pvr.registry import _wrap
+
+
+@functools.cache
+def _architecture(timm_name: str, kwargs: str, scaled_input: bool, name: str):
+    return get_spec(name).build()
+
+
+@functools.cache
+def random_pvr(name: str):
+    """The entry's PVR with random weights (not loaded from any file).
+
+    Entries sharing an architecture (five ViT-B/16s, seven ResNet-50s) copy one build: the weights
+    differ from ``create_pvr(name, pretrained=False)``'s seeded ones, which the tests do not rely on.
+    """
+    spec = get_spec(name)
+    key = (spec.timm_name, repr(sorted(spec.timm_kwargs.items())), spec.scaled_input)
+    first = next(n for n in _names() if _key(n) == key)
+    return _wrap(spec, copy.deepcopy(_architecture(*key, first)), True, None)
+
+
+def _key(name):
+    s = get_spec(name)
+    return (s.timm_name, repr(sorted(s.timm_kwargs.items())), s.scaled_input)
+
+
+def _names():
+    from afa.pvr import list_pvrs
+
+    return list_pvrs()
+
+
+@pytest.fixture(scope="session")
+def built():
+    """``built(name)``: the entry's PVR with random weights, built once per session."""
+    return random_pvr
+
+
+@pytest.fixture(scope="session")
+def image():
+    g = torch.Generator().manual_seed(0)
+    return torch.randint(0, 256, (1, 224, 224, 3), dtype=torch.uint8, generator=g)
