@@ -227,7 +227,7 @@ def check_features_match(config: Mapping[str, Any], pvr_name: str, embed_dim: in
     bad = [
         f"{k}: policy trained on {expected[k]!r}, given {given[k]!r}"
         for k in expected
-        if given[k] is not None and expected[k] is not None and expected[k] != given[k]
+        if given[k] not in (None, "") and expected[k] not in (None, "") and expected[k] != given[k]
     ]
     if bad:
         raise ValueError("the PVR does not match the policy's training features: " + "; ".join(bad))

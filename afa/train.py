@@ -201,6 +201,8 @@ def load_training_data(features_path: str | os.PathLike, demos_path: str | os.Pa
             attrs=attrs,
             demos_attrs=demos_attrs,
         )
+    if attrs.get("task") and demos_attrs.get("task") and attrs["task"] != demos_attrs["task"]:
+        raise ValueError(f"{features_path} was made for task {attrs['task']!r} but {demos_path} is {demos_attrs['task']!r}")
     g = attrs.get("grid")
     data.grid = (int(g[0]), int(g[1])) if g is not None and len(g) == 2 and min(g) > 0 else None
     return data
@@ -418,8 +420,8 @@ def _write_curve(out_dir: Path, curve: list[dict[str, float]], title: str) -> No
     plt.close(fig)
 
 
-_FEATURE_ATTRS = ("pvr", "label", "random_init", "embed_dim", "grid", "num_prefix_tokens", "weights_sha256",
-                  "preprocessing", "demos_sha")
+_FEATURE_ATTRS = ("pvr", "label", "random_init", "embed_dim", "grid", "num_prefix_tokens", "num_heads",
+                  "weights_sha256", "preprocessing", "demos_sha", "task")
 
 
 def train_policies(
@@ -475,7 +477,8 @@ def train_policies(
             "task": task,
             "seed": res.seed,
             "num_tokens": data.num_tokens,
-            "features_attrs": {k: data.attrs[k] for k in _FEATURE_ATTRS if k in data.attrs},
+            "features_attrs": {k: (data.attrs[k] if data.attrs[k] != "" else None)
+                               for k in _FEATURE_ATTRS if k in data.attrs},
             "features_path": str(features_path),
             "demos_path": str(demos_path),
             "train": {**asdict(cfg), "hidden": list(cfg.hidden)},
