@@ -121,7 +121,7 @@ def make_analysis_frames(
     domains: Sequence[str],
     frames_per_domain: int,
     out_path: str | os.PathLike,
-    rollouts_per_domain: int = 2,
+    rollouts_per_domain: int | None = None,
     max_steps: int = 150,
     include_demo: bool = True,
 ) -> None:
@@ -138,7 +138,8 @@ def make_analysis_frames(
         domains: evaluation domains (``afa.envs.perturb.DOMAINS``: ``id``, ``lighting``, ``texture``).
         frames_per_domain: frames kept per domain (split evenly over the rollouts).
         out_path: the HDF5 file to write (layout in the module docstring).
-        rollouts_per_domain: rollouts (layouts/scenes) per domain.
+        rollouts_per_domain: rollouts (layouts/scenes) per domain; default ``ceil(frames_per_domain / 8)``
+            (at most 8 frames of a rollout, so that few frames still cover the whole task).
         max_steps: length of each expert rollout.
         include_demo: also record domain ``demo``.
     """
@@ -146,6 +147,8 @@ def make_analysis_frames(
 
     from afa.envs import VisuomotorEnv
 
+    if rollouts_per_domain is None:
+        rollouts_per_domain = math.ceil(frames_per_domain / 8)
     if frames_per_domain < 1 or rollouts_per_domain < 1 or max_steps < 1:
         raise ValueError("frames_per_domain, rollouts_per_domain and max_steps must be >= 1")
     all_domains = (["demo"] if include_demo else []) + [d for d in domains if d != "demo"]
@@ -509,7 +512,8 @@ def correlations(
                         r = correlation(ok[metric].to_numpy(float), ok["success"].to_numpy(float), method, reps, seed)
                         row |= {k: float(r[k]) for k in ("rho", "lo", "hi", "p")}
                         if not math.isfinite(row["rho"]):
-                            row["note"] = "constant metric or success: correlation undefined"
+                            row |= {"lo": math.nan, "hi": math.nan,
+                                    "note": "constant metric or success: correlation undefined"}  # fmt: skip
                     rows.append(row)
     df = pd.DataFrame(rows).reindex(columns=list(CORRELATION_COLUMNS))
     with atomic_path(out_csv) as tmp:
@@ -644,12 +648,16 @@ def plot_correlations(
 
 
 def _pick_frames(frames: dict[str, Any], domains: Sequence[str] | None, per_domain: int) -> list[int]:
+    """Frames of the first rollout of each domain, spread over the task (away from its first step)."""
     present = list(dict.fromkeys(frames["domain"].tolist()))
     wanted = [d for d in (domains or present) if d in present]
     idx: list[int] = []
     for d in wanted:
-        cand = np.nonzero((frames["domain"] == d) & (frames["rollout"] == frames["rollout"][frames["domain"] == d].min()))[0]
-        idx += [int(cand[i]) for i in np.linspace(0, len(cand) - 1, per_domain + 2).round().astype(int)[1:-1]]
+        in_d = frames["domain"] == d
+        cand = np.nonzero(in_d & (frames["rollout"] == frames["rollout"][in_d].min()))[0]
+        steps = frames["step"][cand].astype(float)
+        for q in np.arange(1, per_domain + 1) / (per_domain + 1) + 0.1:  # 0.6 of the rollout for one frame
+            idx.append(int(cand[np.argmin(np.abs(steps - q * steps.max()))]))
     return idx
 
 
@@ -759,17 +767,18 @@ def plot_attention(
                 label, attn, grid, why = rows[r - 1]
                 if attn is None:
                     ax.imshow(images[j], alpha=0.35)
-                    ax.text(0.5, 0.5, why, transform=ax.transAxes, ha="center", va="center", fontsize=6, wrap=True)
+                    ax.text(0.5, 0.5, why.replace(" (", "\n(").replace(" on ", "\non "), transform=ax.transAxes,
+                            ha="center", va="center", fontsize=5.5, clip_on=True)  # fmt: skip
                 else:
                     heat = upsample_attention(attn[j].mean(0), grid, (H, W), mode="bilinear")
                     ax.imshow(images[j].mean(-1), cmap="gray")
                     ax.imshow(heat / max(heat.max(), 1e-12), cmap="jet", alpha=0.55, vmin=0, vmax=1)
                 if j == 0:
-                    ax.set_ylabel(label, fontsize=6.5)
+                    ax.set_ylabel(label.replace(" (random init)", "\n(random init)"), fontsize=6)
             if np.isfinite(x) and np.isfinite(y):
                 ax.add_patch(Circle((x, y), radius=0.09 * W, fill=False, ec="lime", lw=1.3))
-    fig.suptitle(f"{task}: attention of the PVR (CLS, last layer) vs PVR + AFA (query, mean over heads); "
-                 "object of interest circled green", fontsize=7.5)  # fmt: skip
+    fig.suptitle(f"{task}: PVR attention (CLS, last layer) vs PVR + AFA (query, mean over heads)\n"
+                 "object of interest circled green", fontsize=7)  # fmt: skip
     with atomic_path(out_pdf) as tmp:
         fig.savefig(tmp, dpi=200)
     plt.close(fig)
