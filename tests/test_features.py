@@ -1,0 +1,92 @@
+"""Feature cache: round trip against direct encoding, layout, attrs, and no trusted file after a kill."""
+
+from __future__ import annotations
+
+import json
+
+import h5py
+import numpy as np
+import pytest
+import torch
+
+from afa.features import demos_sha, extract_features, load_features, pvr_table_markdown
+from afa.pvr import create_pvr, list_pvrs
+
+
+def make_demos(path, n=5, size=224, seed=0):
+    rng = np.random.default_rng(seed)
+    with h5py.File(path, "w") as f:
+        f.create_dataset("images", data=rng.integers(0, 256, (n, size, size, 3), dtype=np.uint8),
+                         chunks=(1, size, size, 3), compression="gzip")
+        f.create_dataset("episode", data=np.repeat(np.arange(2), [3, n - 3]).astype(np.int32))
+        f.create_dataset("step", data=np.array([0, 1, 2] + list(range(n - 3)), dtype=np.int32))
+        f.attrs["task"] = "button-press-wall-v3"
+        f.attrs["config"] = json.dumps({"n_episodes": 2})
+    return path
+
+
+@pytest.mark.parametrize("name", ["random_vit_t16", "efficientnet_lite0"])
+def test_round_trip(name, tmp_path):
+    demos = make_demos(tmp_path / "demos.h5", size=96)
+    out = extract_features(name, demos, tmp_path / name / "task.h5", batch_size=2, device="cpu", progress=False)
+    fs = load_features(out)
+    pvr = create_pvr(name)
+    with h5py.File(demos) as f:
+        images = f["images"][:]
+        ref = pvr.encode(torch.from_numpy(images))
+        assert fs.attrs["demos_sha"] == demos_sha(f.attrs)
+    n, L, C = 5, pvr.num_tokens, pvr.embed_dim
+    assert fs.global_feat.dtype == np.float32 and fs.global_feat.shape == (n, C)
+    assert fs.tokens.dtype == np.float16 and fs.tokens.shape == (n, L, C)
+    np.testing.assert_allclose(fs.global_feat, ref.global_feat.numpy(), rtol=1e-4, atol=1e-5)
+    np.testing.assert_allclose(fs.tokens.astype(np.float32), ref.tokens.half().float().numpy(), rtol=1e-2, atol=1e-3)
+    np.testing.assert_array_equal(fs.episode, [0, 0, 0, 1, 1])
+    np.testing.assert_array_equal(fs.step, [0, 1, 2, 0, 1])
+    a = fs.attrs
+    assert a["pvr"] == name and a["label"] == pvr.label and a["random_init"] == pvr.random_init
+    assert fs.grid == pvr.grid and a["embed_dim"] == C and a["num_prefix_tokens"] == pvr.num_prefix_tokens
+    assert a["weights_sha256"] == pvr.weights_sha256 and a["preprocessing"] == pvr.preprocessing
+    if pvr.has_attention:
+        assert fs.attention.dtype == np.float16 and fs.attention.shape == (n, pvr.num_heads, L)
+        np.testing.assert_allclose(fs.attention.astype(np.float32), ref.attention.numpy(), atol=1e-3)
+    else:
+        assert fs.attention is None
+    with h5py.File(out) as f:
+        assert f["tokens"].chunks == (1, L, C)
+    assert load_features(out, tokens=False).tokens is None
+
+
+def test_killed_extraction_leaves_no_file(tmp_path, monkeypatch):
+    from afa.pvr.base import PVR
+
+    demos = make_demos(tmp_path / "demos.h5", n=6, size=32)
+    calls = {"n": 0}
+    encode = PVR.encode
+
+    def dies(self, images):
+        calls["n"] += 1
+        if calls["n"] == 2:
+            raise KeyboardInterrupt  # as a kill would, half-way through
+        return encode(self, images)
+
+    monkeypatch.setattr(PVR, "encode", dies)
+    out = tmp_path / "f" / "task.h5"
+    with pytest.raises(KeyboardInterrupt):
+        extract_features("random_resnet50", demos, out, batch_size=2, device="cpu", progress=False)
+    assert not out.exists() and list(out.parent.iterdir()) == []
+
+
+def test_missing_weights_fail_before_reading_demos(tmp_path):
+    from afa.pvr import MissingWeightsError
+
+    demos = make_demos(tmp_path / "demos.h5", n=3, size=16)
+    with pytest.raises(MissingWeightsError):
+        extract_features("dino", demos, tmp_path / "x.h5", weights_dir=tmp_path, progress=False)
+    assert not (tmp_path / "x.h5").exists()
+
+
+def test_pvr_table_lists_the_zoo(tmp_path):
+    md = pvr_table_markdown(weights_dir=tmp_path)
+    for name in list_pvrs():
+        assert f"`{name}`" in md
+    assert "DINOv2 ViT-B/14" in md and "random init" in md and md.count("\n") == len(list_pvrs()) + 2
