@@ -56,27 +56,13 @@ PER_TASK_COLUMNS = (
 
 
 def pvr_label(name: str) -> str:
-    """The registry's display label of a PVR (e.g. "DINOv2 ViT-B/14"); the name if it has none."""
+    """The registry's display label of a PVR (e.g. "DINOv2 ViT-B/14"); the name if it is not registered."""
     try:
-        from afa import pvr as pvr_mod
+        from afa.pvr import get_spec
 
-        spec = _pvr_spec(pvr_mod, name)
-        label = getattr(spec, "label", None) if spec is not None else None
-        return str(label) if label else name
+        return str(get_spec(name).label)
     except Exception:  # noqa: BLE001 - a label is cosmetic; never fail a report on it
         return name
-
-
-def _pvr_spec(pvr_mod: Any, name: str) -> Any:
-    for getter in ("get_spec", "get_pvr_spec", "pvr_spec"):
-        fn = getattr(pvr_mod, getter, None)
-        if callable(fn):
-            return fn(name)
-    for reg in ("PVR_SPECS", "SPECS", "REGISTRY"):
-        table = getattr(pvr_mod, reg, None)
-        if isinstance(table, dict) and name in table:
-            return table[name]
-    return None
 
 
 # --------------------------------------------------------------------------------------------------
@@ -217,7 +203,8 @@ def aggregate(
 
 
 def _display_label(label: str, random_init: bool) -> str:
-    return f"{label} (random init)" if random_init else label
+    """The label with "(random init)" for random-weight controls (once, whether or not the registry has it)."""
+    return f"{label} (random init)" if random_init and "random init" not in label.lower() else label
 
 
 def _md_table(header: Sequence[str], body: Sequence[Sequence[str]]) -> str:
@@ -356,35 +343,34 @@ def plot_results(table_csv: str | os.PathLike, out_pdf: str | os.PathLike, domai
 # --------------------------------------------------------------------------------------------------
 # Table I
 # --------------------------------------------------------------------------------------------------
-def write_pvr_table(out_md: str | os.PathLike, pvrs: Sequence[str] | None = None) -> None:
-    """``reports/table_pvrs.md``: the paper's Table I generated from the PVR registry."""
-    text = None
-    try:
-        from afa import features
+def write_pvr_table(out_md: str | os.PathLike, weights_dir: str | os.PathLike | None = None) -> None:
+    """``reports/table_pvrs.md``: the paper's Table I generated from the PVR registry (``afa.pvr``).
 
-        fn = getattr(features, "pvr_table_markdown", None)
-        if callable(fn):
-            text = fn() if pvrs is None else fn(pvrs)
-    except ImportError:
-        text = None
-    if text is None:
-        text = _pvr_table_from_registry(pvrs)
-    with atomic_path(out_md) as tmp:
-        Path(tmp).write_text(text if text.endswith("\n") else text + "\n")
+    Built here from the registry (a foundation) rather than imported from the features stage, so that
+    stages only meet through files.
 
+    Args:
+        out_md: destination.
+        weights_dir: if given, a column says whether each PVR's weight file is present there.
+    """
+    from afa.pvr import get_spec, list_pvrs, weights_present
 
-def _pvr_table_from_registry(pvrs: Sequence[str] | None) -> str:
-    from afa import pvr as pvr_mod
-
-    names = list(pvrs) if pvrs is not None else list(pvr_mod.list_pvrs())
-    cols = ("label", "arch", "objective", "data", "robotics", "source", "licence")
+    header = ["PVR", "name", "architecture", "objective", "data", "robotics", "source", "licence", "tokens"]
+    if weights_dir is not None:
+        header.append("weights")
     body = []
-    for name in names:
-        spec = _pvr_spec(pvr_mod, name)
-        vals = []
-        for c in cols:
-            v = getattr(spec, c, "") if spec is not None else ""
-            vals.append(("yes" if v else "no") if isinstance(v, bool) else str(v))
-        body.append([f"`{name}`", *vals])
-    head = "# PVRs (Table I), from the registry in afa/pvr\n\n"
-    return head + _md_table(["name", "PVR", "architecture", "objective", "data", "robotics", "source", "licence"], body)
+    for name in list_pvrs():
+        s = get_spec(name)
+        cells = [_display_label(s.label, s.random_init), f"`{name}`",
+                 s.arch, s.objective, s.data, "yes" if s.robotics else "no", s.source, s.licence, s.tokens]  # fmt: skip
+        if weights_dir is not None:
+            present = weights_present(name, weights_dir)
+            cells.append("random init" if present is None else "present" if present else "missing")
+        body.append([str(c).replace("|", "/") for c in cells])
+    text = (
+        "# PVRs (the paper's Table I), from the registry in afa/pvr\n\n"
+        "Random-init rows are controls (random weights), not pre-trained representations.\n\n"
+        + _md_table(header, body)
+    )
+    with atomic_path(out_md) as tmp:
+        Path(tmp).write_text(text)

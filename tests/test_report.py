@@ -155,9 +155,18 @@ def test_plot_results_is_vector_pdf(tables, tmp_path):
 
 
 def test_write_pvr_table(tmp_path):
-    pytest.importorskip("afa.pvr")
+    from afa.pvr import list_pvrs
+
     out = tmp_path / "table_pvrs.md"
-    report.write_pvr_table(out)
-    text = out.read_text()
-    assert "efficientnet_lite0" in text or "EfficientNet" in text
-    assert text.count("\n|") >= 3
+    report.write_pvr_table(out, weights_dir=tmp_path)
+    lines = [ln for ln in out.read_text().splitlines() if ln.startswith("| ")]
+    assert len(lines) == 1 + len(list_pvrs())  # header + one row per registered PVR
+    row = next(ln for ln in lines if "`random_vit_t16`" in ln)
+    assert row.startswith("| ViT-Ti/16 (random init) |") and row.endswith("| random init |")
+    assert "EfficientNet-Lite0" in out.read_text()
+
+
+def test_labels_marked_once():
+    assert report.pvr_label("random_vit_t16").count("random init") == 1
+    assert report._display_label(report.pvr_label("random_vit_t16"), True).count("random init") == 1
+    assert report._display_label("DINO ViT-B/16", True) == "DINO ViT-B/16 (random init)"
