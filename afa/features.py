@@ -28,7 +28,7 @@ from afa.io import atomic_path, require_file
 
 log = logging.getLogger(__name__)
 
-__all__ = ["FeatureSet", "extract_features", "load_features", "pvr_table_markdown", "demos_sha"]
+__all__ = ["FeatureSet", "extract_features", "write_features", "load_features", "pvr_table_markdown", "demos_sha"]
 
 
 @dataclass
@@ -102,14 +102,21 @@ def extract_features(
     Returns:
         ``out_path``.
     """
-    import torch
-    from tqdm.auto import tqdm
-
     from afa.pvr import create_pvr
 
     demos_path = require_file(demos_path, "the `demos` rule (afa.demos.generate_demos)")
-    dev = _resolve_device(device)
-    pvr = create_pvr(pvr_name, weights_dir=weights_dir, device=dev)
+    pvr = create_pvr(pvr_name, weights_dir=weights_dir, device=_resolve_device(device))
+    return write_features(pvr, demos_path, out_path, batch_size=batch_size, progress=progress)
+
+
+def write_features(
+    pvr: Any, demos_path: str | os.PathLike, out_path: str | os.PathLike, batch_size: int = 32, progress: bool = True
+) -> Path:
+    """The extraction loop of ``extract_features`` for an already built PVR (also used by bench/)."""
+    import torch
+    from tqdm.auto import tqdm
+
+    pvr_name = pvr.name
     batch_size = max(1, int(batch_size))
 
     with h5py.File(demos_path, "r") as src, atomic_path(out_path) as tmp, h5py.File(tmp, "w") as dst:
