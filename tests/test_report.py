@@ -147,6 +147,7 @@ def test_plot_results_is_vector_pdf(tables, tmp_path):
     data = pdf.read_bytes()
     assert data.startswith(b"%PDF")
     assert b"/Subtype /Image" not in data  # vector only: no raster images inside
+    assert b"/FontFile2" in data  # text kept as embedded TrueType text (pdf.fonttype 42), not outlines
     try:  # the text must be extractable (real fonts, not outlines)
         txt = subprocess.run(["pdftotext", str(pdf), "-"], capture_output=True, text=True, check=True).stdout
     except (FileNotFoundError, subprocess.CalledProcessError):
