@@ -3,6 +3,8 @@
 1. Cache vs memory: steps/s of ``load_training_data`` + ``fit`` reading the HDF5 cache, against the same
    ``fit`` loop on tensors made in memory (goal: ratio >= 0.9). The cache is read once, so the ratio
    is the load time amortised over the run; the per-step rate itself is reported too.
+   On a shared machine the two runs see different loads; the "loop share" column (1 - load / total of the
+   cache run itself) is the same ratio free of that noise, since after the load both run the same loop.
 2. Multi-seed: 5 seeds stacked in one process (``train_policies`` with 5 seeds) against one process per
    seed (5 fresh ``python`` processes run one after another, each importing torch and reading the cache,
    as 5 Snakemake jobs would), plus the in-process sequential loop to separate the two effects.
@@ -118,8 +120,9 @@ def main() -> None:
     cfg = TrainConfig(steps=args.steps, batch_size=128, warmup_steps=0, eval_every=args.steps, val_fraction=0.1)
     print(f"torch {torch.__version__}, {args.threads} threads, batch 128, {args.steps} steps, {args.frames} frames")
     print("| size | pooling | steps/s memory | steps/s cache (incl. load) | load s | ratio | "
-          "5 seeds stacked s | 5 seeds in-process loop s | 5 processes s | speedup stacked vs processes |")
-    print("|---|---|---|---|---|---|---|---|---|---|")
+          "loop share of cache run | 5 seeds stacked s | 5 seeds in-process loop s | 5 processes s | "
+          "speedup stacked vs processes |")
+    print("|---|---|---|---|---|---|---|---|---|---|---|")
     for size in args.sizes.split(","):
         c, grid = SIZES[size]
         with tempfile.TemporaryDirectory() as tmp:
@@ -128,7 +131,7 @@ def main() -> None:
             for pooling in args.poolings.split(","):
                 r = bench_one(feat, demos, mem, pooling, cfg, args, Path(tmp))
                 print(f"| {size} C={c} L={grid[0] * grid[1]} | {pooling} | {r['r_mem']:.2f} | {r['r_cache']:.2f} | {r['t_load']:.2f} | "
-                      f"{r['r_cache'] / r['r_mem']:.2f} | {r['t_stacked']:.1f} | {r['t_loop']:.1f} | "
+                      f"{r['r_cache'] / r['r_mem']:.2f} | {1 - r['t_load'] * r['r_cache'] / cfg.steps:.2f} | {r['t_stacked']:.1f} | {r['t_loop']:.1f} | "
                       f"{r['t_proc']:.1f} | {r['t_proc'] / r['t_stacked']:.2f} |", flush=True)
 
 
