@@ -182,9 +182,22 @@ def check_policy_config(config: dict[str, Any], pvr: Any, env_cfg: Any, policy_p
             problems.append(str(exc))
     if "task" in config and config["task"] != env_cfg.task:
         problems.append(f"it was trained on task {config['task']!r}, not {env_cfg.task!r}")
-    feats = config.get("features_attrs", {})
+    feats = dict(config.get("features_attrs") or {})
+    demos = config.get("demos_path")
+    if demos and Path(demos).is_file():  # best effort: the feature cache keeps only a hash of the demos' attrs
+        try:
+            import h5py
+
+            with h5py.File(demos, "r") as f:
+                feats.update({k: f.attrs[k] for k in ("camera", "image_size") if k in f.attrs})
+        except (OSError, ImportError) as exc:
+            log.debug("could not read %s for the camera/image-size check: %s", demos, exc)
     for key in ("camera", "image_size"):
         got = _find_key(feats, key)
+        if hasattr(got, "item"):
+            got = got.item()
+        if isinstance(got, bytes):
+            got = got.decode()
         want = getattr(env_cfg, key)
         if got is not None and got != want:
             problems.append(f"its demonstrations were rendered with {key}={got!r}, this evaluation uses {want!r}")
@@ -228,7 +241,8 @@ class _Slot:
 
 
 def _frame_steps(max_steps: int, n: int = 5) -> set[int]:
-    return {int(round(k * (max_steps - 1) / (n - 1))) for k in range(n)}
+    """Steps at which the frames strip keeps a frame: n evenly spaced from 0 to max_steps (plus the last)."""
+    return {int(round(k * max_steps / (n - 1))) for k in range(n)}
 
 
 def run_rollouts(

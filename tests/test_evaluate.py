@@ -147,3 +147,16 @@ def test_simulator_faults_are_recorded_and_bounded(pvr, tmp_path):
     with pytest.raises(RuntimeError, match="2 of 4 rollouts raised"):
         evaluate_policy(path, PVR, ENV, strict, out_csv, tmp_path / "f.png", progress=False, env_factory=_FaultyEnv)
     assert not out_csv.exists()
+
+
+def test_policy_from_other_image_size_is_refused(pvr, tmp_path):
+    import h5py
+
+    demos = tmp_path / "demos.h5"
+    with h5py.File(demos, "w") as f:
+        f.attrs["camera"] = "corner"
+        f.attrs["image_size"] = 224
+    path = tmp_path / "policy.pt"
+    save_policy(path, _policy(pvr, "pvr"), {**_config(pvr, "pvr", seed=2), "demos_path": str(demos)})
+    with pytest.raises(ValueError, match="image_size=224.*uses 64"):
+        evaluate_policy(path, PVR, ENV, EvalConfig(n_rollouts=1, max_steps=2), tmp_path / "r.csv", tmp_path / "f.png")

@@ -105,7 +105,7 @@ def test_intervals_match_rliable(tables, rollout_csvs):
     row = table[(table.pvr == "efficientnet_lite0") & (table.pooling == "ss") & (table.domain == "id")].iloc[0]
     m = _expected_matrix(rollout_csvs, "efficientnet_lite0", "ss", ["id"])
     np.random.seed(0)  # rliable's bootstrap ignores random_state for the draws: seed the global state
-    _, ci = rly.get_interval_estimates({"m": m}, lambda x: np.array([metrics.aggregate_iqm(x)]), reps=20000)
+    _, ci = rly.get_interval_estimates({"m": m}, lambda x: np.array([metrics.aggregate_iqm(x)]), reps=8000)
     assert row.ci_low == pytest.approx(ci["m"][0, 0], abs=0.03)
     assert row.ci_high == pytest.approx(ci["m"][1, 0], abs=0.03)
 

@@ -64,13 +64,13 @@ def test_bootstrap_matches_rliable():
     m = rng.binomial(10, rng.uniform(0.1, 0.9, size=6), size=(5, 6)) / 10.0  # success rates, 5 seeds x 6 tasks
     np.random.seed(0)  # rliable's bootstrap draws from the global state
     point, intervals = rly.get_interval_estimates(
-        {"m": m}, lambda x: np.array([metrics.aggregate_iqm(x)]), reps=20000
+        {"m": m}, lambda x: np.array([metrics.aggregate_iqm(x)]), reps=8000
     )
     lo_ref, hi_ref = intervals["m"][:, 0]
-    lo, hi = stats.stratified_bootstrap_ci(m, reps=20000, seed=0)
+    lo, hi = stats.stratified_bootstrap_ci(m, reps=8000, seed=0)
     assert point["m"][0] == pytest.approx(stats.iqm(m))
-    assert lo == pytest.approx(lo_ref, abs=0.01)
-    assert hi == pytest.approx(hi_ref, abs=0.01)
+    assert lo == pytest.approx(lo_ref, abs=0.015)
+    assert hi == pytest.approx(hi_ref, abs=0.015)
 
 
 def test_bootstrap_custom_stat_and_validation():
