@@ -7,6 +7,7 @@ that they differ from anything the loader could build on its own.
 
 from __future__ import annotations
 
+import dataclasses
 import re
 
 import pytest
@@ -109,9 +110,27 @@ def _write(tmp_path, name, obj, suffix, sha="computed"):
     return path, manifest, digest
 
 
+@pytest.fixture
+def shallow(monkeypatch):
+    """``shallow(name)``: make the entry build 2 blocks instead of 12 (ViT-B builds are slow on 2 cores).
+
+    Key names, shapes, prefix tokens and the checkpoint filters are those of the full model; only the
+    number of ``blocks.N`` entries differs. Returns the entry's PVR with random weights.
+    """
+    from afa.pvr import registry
+
+    def fn(name):
+        spec = registry.get_spec(name)
+        spec = dataclasses.replace(spec, timm_kwargs={**spec.timm_kwargs, "depth": 2})
+        monkeypatch.setitem(registry._REGISTRY, name, spec)
+        return registry._wrap(spec, spec.build(), True, None)
+
+    return fn
+
+
 @pytest.mark.parametrize("name", VITS + R50)
-def test_publisher_layout_loads_identically(name, built, image, tmp_path):
-    src = built(name)
+def test_publisher_layout_loads_identically(name, built, shallow, image, tmp_path):
+    src = shallow(name) if name in VITS else built(name)
     sd = _perturbed_state(src)
     expected = src.encode(image)
     obj, suffix = publisher_checkpoint(name, sd)
@@ -131,8 +150,8 @@ def test_publisher_layout_loads_identically(name, built, image, tmp_path):
         assert not torch.equal(create_pvr(name, pretrained=False).encode(image).global_feat, got.global_feat)
 
 
-def test_dinov2_518px_pos_embed_is_resampled_to_16x16(built, tmp_path):
-    sd = dict(built("dinov2").model.state_dict())
+def test_dinov2_518px_pos_embed_is_resampled_to_16x16(shallow, tmp_path):
+    sd = dict(shallow("dinov2").model.state_dict())
     sd["pos_embed"] = torch.randn(1, 1 + 37 * 37, 768)  # Meta's file is for 518 px
     _, manifest, _ = _write(tmp_path, "dinov2", {**sd, "mask_token": torch.zeros(1, 768)}, ".pth")
     pvr = create_pvr("dinov2", weights_dir=tmp_path, manifest=manifest)
