@@ -87,7 +87,7 @@ class WeightEntry:
 
 
 @cache
-def _manifest_cached(path: str, mtime: float) -> dict[str, WeightEntry]:
+def _manifest_cached(path: str, stamp: tuple[int, int]) -> dict[str, WeightEntry]:
     import yaml
 
     with open(path) as f:
@@ -105,7 +105,8 @@ def _manifest_cached(path: str, mtime: float) -> dict[str, WeightEntry]:
 def load_manifest(path: str | os.PathLike | None = None) -> dict[str, WeightEntry]:
     """Parse the weight manifest (YAML mapping name -> entry)."""
     path = Path(path or MANIFEST)
-    return _manifest_cached(str(path), path.stat().st_mtime)
+    st = path.stat()
+    return _manifest_cached(str(path.resolve()), (st.st_mtime_ns, st.st_size))
 
 
 def manifest_entry(name: str, path: str | os.PathLike | None = None) -> WeightEntry:

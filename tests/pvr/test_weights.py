@@ -211,3 +211,24 @@ def test_manifest_lists_every_pretrained_entry_without_invented_checksums():
             assert m[name].url or m[name].package or m[name].source
     # the only checksum we could compute here is the PyPI package's file
     assert [n for n, e in m.items() if e.sha256] == ["efficientnet_lite0"]
+
+
+def test_fetch_verifies_before_renaming(tmp_path):
+    """Download path (a file:// URL stands in for the network): verified file renamed into place."""
+    from afa.pvr import fetch_weights
+
+    src = tmp_path / "remote.pth"
+    torch.save({"w": torch.ones(3)}, src)
+    good = sha256_file(src)
+    dest_dir = tmp_path / "weights"
+    for sha, ok in (("0" * 64, False), (good, True)):
+        entry = {"file": "vicregl.pth", "url": src.as_uri(), "sha256": sha}
+        manifest = tmp_path / "m.yaml"
+        manifest.write_text(yaml.safe_dump({"vicregl": entry}))
+        if ok:
+            assert fetch_weights("vicregl", dest_dir, manifest) == dest_dir / "vicregl.pth"
+            assert sha256_file(dest_dir / "vicregl.pth") == good
+        else:
+            with pytest.raises(ChecksumError):
+                fetch_weights("vicregl", dest_dir, manifest)
+            assert list(dest_dir.iterdir()) == []  # nothing left that a rerun would trust
