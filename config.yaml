@@ -5,7 +5,7 @@ tasks: [button-press-wall-v3]
 camera: corner
 image_size: 224
 render:
-  shadows: true
+  shadows: false   # ~4x cheaper on a CPU renderer; lighting-perturbed scenes always cast shadows
   multisample: false
 demos:
   n_episodes: 5
@@ -32,9 +32,9 @@ train:
   ss_keypoints: 32
 evaluate:
   domains: [id, lighting, texture]
-  n_rollouts: 4
-  max_steps: 175
-  n_envs: 4
+  n_rollouts: 3
+  max_steps: 120
+  n_envs: 9
   deterministic: false
   max_failed_fraction: 0.1
 analysis:

@@ -452,7 +452,7 @@ def _write_frames_png(path: Path, results: Sequence[RolloutResult], title: str) 
 
 def evaluate_policy(
     policy_path: str | Path,
-    pvr_name: str,
+    pvr_name: Any,
     env_cfg: Any,
     cfg: EvalConfig,
     out_csv: str | Path,
@@ -466,7 +466,8 @@ def evaluate_policy(
 
     Args:
         policy_path: ``results/policies/{pvr}/{pooling}/{task}/seed{seed}/policy.pt``.
-        pvr_name: registry key of the frozen PVR the policy was trained on.
+        pvr_name: registry key of the frozen PVR the policy was trained on, or a PVR already built
+            with ``afa.pvr.create_pvr`` (a job evaluating several policies builds it once).
         env_cfg: ``afa.envs.EnvConfig`` (task, camera, image size, rendering quality).
         cfg: ``EvalConfig``.
         out_csv: destination of the rollout table (columns ``ROLLOUT_COLUMNS``).
@@ -492,7 +493,10 @@ def evaluate_policy(
     policy, pconfig = load_policy(policy_path)
     device = cfg.resolved_device()
     t0 = time.perf_counter()
-    pvr = create_pvr(pvr_name, weights_dir=str(weights_dir), device=device)
+    if isinstance(pvr_name, str):
+        pvr = create_pvr(pvr_name, weights_dir=str(weights_dir), device=device)
+    else:
+        pvr, pvr_name = pvr_name.to(device), pvr_name.name
     check_policy_config(pconfig, pvr, env_cfg, policy_path)
     policy = policy.to(device).eval()
     seed = int(pconfig.get("seed", 0))

@@ -24,13 +24,17 @@ def seed_everything(seed: int) -> None:
 
 
 def set_threads(n: int) -> None:
-    """Limit intra-op threads (torch and BLAS) to the cores Snakemake gave the job."""
-    n = max(1, int(n))
-    os.environ.setdefault("OMP_NUM_THREADS", str(n))
-    if "torch" in sys.modules:
-        import torch
+    """Limit the job to the ``n`` cores Snakemake gave it: torch, BLAS and Mesa's llvmpipe renderer.
 
-        torch.set_num_threads(n)
+    Call before the first render: llvmpipe reads ``LP_NUM_THREADS`` when the GL context is created and
+    otherwise starts one thread per machine core, which oversubscribes the CPU when jobs run side by side.
+    """
+    n = max(1, int(n))
+    for var in ("OMP_NUM_THREADS", "MKL_NUM_THREADS", "OPENBLAS_NUM_THREADS", "LP_NUM_THREADS"):
+        os.environ[var] = str(n)
+    import torch
+
+    torch.set_num_threads(n)
 
 
 def setup_logging(log_file: str | os.PathLike | None = None, level: int = logging.INFO) -> logging.Logger:

@@ -25,17 +25,23 @@ rule analysis_frames:
 
 
 rule attention_metrics:
-    """Attention mass in the robot+object mask, entropy and top-90% Jaccard of one policy."""
+    """Attention mass in the robot+object mask, entropy and top-90% Jaccard of every seed's policy."""
     input:
         frames="results/analysis/frames/{task}.h5",
-        policy="results/policies/{pvr}/{pooling}/{task}/seed{seed}/policy.pt",
+        policies=expand(
+            "results/policies/{{pvr}}/{{pooling}}/{{task}}/seed{seed}/policy.pt",
+            seed=SEEDS,
+        ),
         weights=weight_inputs,
     output:
-        "results/analysis/metrics/{pvr}/{pooling}/{task}/seed{seed}.csv",
+        expand(
+            "results/analysis/metrics/{{pvr}}/{{pooling}}/{{task}}/seed{seed}.csv",
+            seed=SEEDS,
+        ),
     log:
-        "logs/analysis/metrics/{pvr}/{pooling}/{task}/seed{seed}.log",
+        "logs/analysis/metrics/{pvr}/{pooling}/{task}.log",
     benchmark:
-        "benchmarks/analysis/metrics/{pvr}/{pooling}/{task}/seed{seed}.tsv"
+        "benchmarks/analysis/metrics/{pvr}/{pooling}/{task}.tsv"
     conda:
         "../envs/afa.yaml"
     threads: 1
@@ -57,12 +63,7 @@ rule analysis_report:
         metrics=all_metrics(),
         success="reports/table_success.csv",
         frames=expand("results/analysis/frames/{task}.h5", task=TASKS),
-        policies=expand(
-            "results/policies/{pvr}/afa/{task}/seed{seed}/policy.pt",
-            pvr=PVRS,
-            task=TASKS,
-            seed=SEEDS[:1],
-        ),
+        policies=attention_figure_policies(),
     output:
         table="reports/table_correlations.csv",
         table_md="reports/table_correlations.md",

@@ -97,11 +97,27 @@ def all_rollouts():
     )
 
 
+# Poolings whose attention the analysis measures: the PVR's own (ViT CLS) attention and AFA's query.
+ATTENTION_POOLINGS = [p for p in POOLINGS if p in ("pvr", "afa")]
+
+
 def all_metrics():
     return expand(
         "results/analysis/metrics/{pvr}/{pooling}/{task}/seed{seed}.csv",
         pvr=PVRS,
-        pooling=POOLINGS,
+        pooling=ATTENTION_POOLINGS,
         task=TASKS,
         seed=SEEDS,
+    )
+
+
+def attention_figure_policies():
+    """One AFA policy per (PVR, task) for the heatmap figure (none when AFA is not configured)."""
+    if "afa" not in POOLINGS:
+        return []
+    return expand(
+        "results/policies/{pvr}/afa/{task}/seed{seed}/policy.pt",
+        pvr=PVRS,
+        task=TASKS,
+        seed=SEEDS[:1],
     )

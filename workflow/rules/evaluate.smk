@@ -1,21 +1,32 @@
 rule evaluate:
-    """Closed-loop rollouts of one policy in-domain and out-of-domain (lockstep envs, batched PVR)."""
+    """Closed-loop rollouts of every seed's policy of a (PVR, pooling, task), in-domain and
+    out-of-domain: lockstep envs, one batched PVR forward per step, the PVR built once per job.
+    """
     input:
-        policy="results/policies/{pvr}/{pooling}/{task}/seed{seed}/policy.pt",
+        policies=expand(
+            "results/policies/{{pvr}}/{{pooling}}/{{task}}/seed{seed}/policy.pt",
+            seed=SEEDS,
+        ),
         weights=weight_inputs,
     output:
-        rollouts="results/eval/{pvr}/{pooling}/{task}/seed{seed}/rollouts.csv",
-        frames="results/eval/{pvr}/{pooling}/{task}/seed{seed}/frames.png",
+        rollouts=expand(
+            "results/eval/{{pvr}}/{{pooling}}/{{task}}/seed{seed}/rollouts.csv",
+            seed=SEEDS,
+        ),
+        frames=expand(
+            "results/eval/{{pvr}}/{{pooling}}/{{task}}/seed{seed}/frames.png",
+            seed=SEEDS,
+        ),
     log:
-        "logs/evaluate/{pvr}/{pooling}/{task}/seed{seed}.log",
+        "logs/evaluate/{pvr}/{pooling}/{task}.log",
     benchmark:
-        "benchmarks/evaluate/{pvr}/{pooling}/{task}/seed{seed}.tsv"
+        "benchmarks/evaluate/{pvr}/{pooling}/{task}.tsv"
     conda:
         "../envs/afa.yaml"
     threads: 1
     resources:
         mem_mb=6000,
-        runtime=120,
+        runtime=240,
         gpu=1,
     params:
         env=env_params,
