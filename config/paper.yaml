@@ -23,12 +23,12 @@ features:
 train:
   steps: 80000
   batch_size: 128
-  lr: 0.0003
+  lr: 0.0001
   warmup_steps: 1000
   weight_decay: 0.0
   hidden: [256, 256, 256]
   action_std: 0.1
-  val_fraction: 0.2
+  val_fraction: 0.1
   multi_seed: true
   tl_tokens: 8
   ss_keypoints: 32

@@ -114,7 +114,7 @@ properties:
     properties:
       steps: {description: Optimiser steps (the paper uses 80K)., type: integer, minimum: 1, default: 80000}
       batch_size: {description: Mini-batch size (the paper uses 128)., type: integer, minimum: 1, default: 128}
-      lr: {description: Peak learning rate of Adam., type: number, exclusiveMinimum: 0, default: 0.0003}
+      lr: {description: Peak learning rate of Adam., type: number, exclusiveMinimum: 0, default: 0.0001}
       warmup_steps: {description: Linear warm-up steps before the cosine decay., type: integer, minimum: 0, default: 1000}
       weight_decay: {description: Adam weight decay., type: number, minimum: 0, default: 0.0}
       hidden:
@@ -124,7 +124,7 @@ properties:
         items: {type: integer, minimum: 1}
         default: [256, 256, 256]
       action_std: {description: Fixed standard deviation of the Gaussian policy., type: number, exclusiveMinimum: 0, default: 0.1}
-      val_fraction: {description: Fraction of demonstration episodes held out for the validation loss., type: number, minimum: 0, exclusiveMaximum: 1, default: 0.2}
+      val_fraction: {description: Fraction of demonstration episodes held out for the validation loss., type: number, minimum: 0, exclusiveMaximum: 1, default: 0.1}
       multi_seed: {description: Train all seeds of a (PVR, pooling, task) together in one process., type: boolean, default: true}
       tl_tokens: {description: Number of TokenLearner tokens M., type: integer, minimum: 1, default: 8}
       ss_keypoints: {description: Keypoints of Spatial Softmax (1x1 projection before the softmax)., type: integer, minimum: 1, default: 32}

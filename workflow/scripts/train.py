@@ -2,17 +2,25 @@
 
 from pathlib import Path
 
-from afa.train import TrainConfig, train_policies
 from afa.utils import set_threads, setup_logging
 
 setup_logging(snakemake.log[0])
 set_threads(snakemake.threads)
-cfg = {k: v for k, v in snakemake.params.train.items() if k != "multi_seed"}
+import torch  # noqa: E402
+
+from afa.train import TrainConfig, train_policies  # noqa: E402
+
+params = dict(snakemake.params.train)
+multi_seed = params.pop("multi_seed")
+if params.get("device") == "auto":
+    params["device"] = "cuda" if torch.cuda.is_available() else "cpu"
+params["hidden"] = tuple(params["hidden"])
 train_policies(
     snakemake.input.features,
     snakemake.input.demos,
     snakemake.wildcards.pooling,
     seeds=list(snakemake.params.seeds),
-    cfg=TrainConfig(**cfg),
+    cfg=TrainConfig(**params),
     out_dirs=[Path(p).parent for p in snakemake.output.policies],
+    batched=multi_seed,
 )
