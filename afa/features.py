@@ -28,7 +28,7 @@ from afa.io import atomic_path, require_file
 
 log = logging.getLogger(__name__)
 
-__all__ = ["FeatureSet", "extract_features", "write_features", "load_features", "pvr_table_markdown", "demos_sha"]
+__all__ = ["FeatureSet", "extract_features", "write_features", "load_features", "demos_sha"]
 
 
 @dataclass
@@ -209,24 +209,3 @@ def load_features(path: str | os.PathLike, tokens: bool = True) -> FeatureSet:
         )
 
 
-def pvr_table_markdown(weights_dir: str | os.PathLike | None = None) -> str:
-    """The paper's Table I (the PVRs) rendered from the registry, as markdown.
-
-    Args:
-        weights_dir: if given, adds a column saying whether each weight file is present there.
-    """
-    from afa.pvr import get_spec, list_pvrs, weights_present
-
-    cols = ["PVR", "name", "architecture", "objective", "data", "robotics", "source", "licence", "tokens"]
-    if weights_dir is not None:
-        cols.append("weights")
-    rows = ["| " + " | ".join(cols) + " |", "|" + "---|" * len(cols)]
-    for name in list_pvrs():
-        s = get_spec(name)
-        cells = [s.label, f"`{name}`", s.arch, s.objective, s.data, "yes" if s.robotics else "no", s.source, s.licence,
-                 s.tokens]
-        if weights_dir is not None:
-            present = weights_present(name, weights_dir)
-            cells.append("random init" if present is None else "present" if present else "missing")
-        rows.append("| " + " | ".join(c.replace("|", "/") for c in cells) + " |")
-    return "\n".join(rows) + "\n"

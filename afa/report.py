@@ -346,31 +346,16 @@ def plot_results(table_csv: str | os.PathLike, out_pdf: str | os.PathLike, domai
 def write_pvr_table(out_md: str | os.PathLike, weights_dir: str | os.PathLike | None = None) -> None:
     """``reports/table_pvrs.md``: the paper's Table I generated from the PVR registry (``afa.pvr``).
 
-    Built here from the registry (a foundation) rather than imported from the features stage, so that
-    stages only meet through files.
-
     Args:
         out_md: destination.
         weights_dir: if given, a column says whether each PVR's weight file is present there.
     """
-    from afa.pvr import get_spec, list_pvrs, weights_present
+    from afa.pvr import zoo_table_markdown
 
-    header = ["PVR", "name", "architecture", "objective", "data", "robotics", "source", "licence", "tokens"]
-    if weights_dir is not None:
-        header.append("weights")
-    body = []
-    for name in list_pvrs():
-        s = get_spec(name)
-        cells = [_display_label(s.label, s.random_init), f"`{name}`",
-                 s.arch, s.objective, s.data, "yes" if s.robotics else "no", s.source, s.licence, s.tokens]  # fmt: skip
-        if weights_dir is not None:
-            present = weights_present(name, weights_dir)
-            cells.append("random init" if present is None else "present" if present else "missing")
-        body.append([str(c).replace("|", "/") for c in cells])
     text = (
         "# PVRs (the paper's Table I), from the registry in afa/pvr\n\n"
         "Random-init rows are controls (random weights), not pre-trained representations.\n\n"
-        + _md_table(header, body)
+        + zoo_table_markdown(weights_dir)
     )
     with atomic_path(out_md) as tmp:
         Path(tmp).write_text(text)

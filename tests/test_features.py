@@ -9,8 +9,8 @@ import numpy as np
 import pytest
 import torch
 
-from afa.features import demos_sha, extract_features, load_features, pvr_table_markdown
-from afa.pvr import create_pvr, list_pvrs
+from afa.features import demos_sha, extract_features, load_features
+from afa.pvr import create_pvr, list_pvrs, zoo_table_markdown
 
 
 def make_demos(path, n=5, size=224, seed=0):
@@ -86,7 +86,7 @@ def test_missing_weights_fail_before_reading_demos(tmp_path):
 
 
 def test_pvr_table_lists_the_zoo(tmp_path):
-    md = pvr_table_markdown(weights_dir=tmp_path)
+    md = zoo_table_markdown(weights_dir=tmp_path)
     for name in list_pvrs():
         assert f"`{name}`" in md
     assert "DINOv2 ViT-B/14" in md and "random init" in md and md.count("\n") == len(list_pvrs()) + 2

@@ -6,7 +6,15 @@
 """
 
 from afa.pvr.base import PVR, Preprocessing, PVROutput
-from afa.pvr.registry import PVRSpec, create_pvr, get_spec, list_pvrs, register_pvr, weights_present
+from afa.pvr.registry import (
+    PVRSpec,
+    create_pvr,
+    get_spec,
+    list_pvrs,
+    register_pvr,
+    weights_present,
+    zoo_table_markdown,
+)
 from afa.pvr.weights import ChecksumError, MissingWeightsError, fetch_weights
 
 __all__ = [
@@ -19,6 +27,7 @@ __all__ = [
     "list_pvrs",
     "register_pvr",
     "weights_present",
+    "zoo_table_markdown",
     "fetch_weights",
     "ChecksumError",
     "MissingWeightsError",

@@ -21,7 +21,7 @@ from afa.pvr.base import CNNPVR, PVR, Preprocessing, ScaledInput, ViTPVR
 
 log = logging.getLogger(__name__)
 
-__all__ = ["PVRSpec", "register_pvr", "get_spec", "list_pvrs", "create_pvr", "weights_present"]
+__all__ = ["PVRSpec", "register_pvr", "get_spec", "list_pvrs", "create_pvr", "weights_present", "zoo_table_markdown"]
 
 KeyMap = Callable[[Mapping[str, Any], nn.Module], Mapping[str, Any]]
 
@@ -174,3 +174,25 @@ def create_pvr(
         W.load_into(target, spec.key_map(sd, target), name)
         log.info("%s: loaded weights (sha256 %s)", name, sha)
     return _wrap(spec, model, random_init, sha).to(device)
+
+
+def zoo_table_markdown(weights_dir: str | os.PathLike | None = None) -> str:
+    """The paper's Table I (the PVRs) rendered from the registry, as markdown.
+
+    Args:
+        weights_dir: if given, adds a column saying whether each weight file is present there.
+    """
+    cols = ["PVR", "name", "architecture", "objective", "data", "robotics", "source", "licence", "tokens"]
+    if weights_dir is not None:
+        cols.append("weights")
+    rows = ["| " + " | ".join(cols) + " |", "|" + "---|" * len(cols)]
+    for name in list_pvrs():
+        s = get_spec(name)
+        label = s.label if not s.random_init or "random init" in s.label else f"{s.label} (random init)"
+        cells = [label, f"`{name}`", s.arch, s.objective, s.data, "yes" if s.robotics else "no", s.source, s.licence,
+                 s.tokens]
+        if weights_dir is not None:
+            present = weights_present(name, weights_dir)
+            cells.append("random init" if present is None else "present" if present else "missing")
+        rows.append("| " + " | ".join(c.replace("|", "/") for c in cells) + " |")
+    return "\n".join(rows) + "\n"
