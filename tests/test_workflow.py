@@ -90,3 +90,9 @@ def test_tiny_end_to_end_run(tmp_path):
     leftovers = [p for p in tmp_path.rglob("*.tmp*")]
     assert not leftovers, leftovers
     shutil.rmtree(tmp_path / ".snakemake", ignore_errors=True)
+
+
+def test_sam2_without_checkpoint_stops_naming_the_file():
+    res = _snakemake("-n", "--config", 'analysis={"mask_source": "sam2"}')
+    assert res.returncode != 0
+    assert "sam2.1_hiera_tiny.pt" in res.stdout + res.stderr

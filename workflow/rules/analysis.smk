@@ -93,3 +93,25 @@ rule analysis_report:
         weights_dir=config["weights_dir"],
     script:
         "../scripts/analysis_report.py"
+
+
+rule sam2_iou:
+    """IoU of SAM2 masks (prompted from the simulator's robot/object masks) against the simulator's."""
+    input:
+        frames=expand("results/analysis/frames/{task}.h5", task=TASKS),
+        checkpoint=SAM2_CHECKPOINT or [],
+    output:
+        "reports/table_sam2_iou.csv",
+    log:
+        "logs/analysis/sam2_iou.log",
+    benchmark:
+        "benchmarks/analysis/sam2_iou.tsv"
+    conda:
+        "../envs/afa.yaml"
+    threads: 2
+    resources:
+        mem_mb=8000,
+        runtime=60,
+        gpu=1,
+    script:
+        "../scripts/sam2_iou.py"

@@ -15,6 +15,17 @@ try:
 except ConfigError as err:
     raise WorkflowError(str(err)) from None
 
+SAM2_CHECKPOINT = config["analysis"]["sam2_checkpoint"]
+if config["analysis"]["mask_source"] == "sam2" and not (
+    SAM2_CHECKPOINT and os.path.isfile(SAM2_CHECKPOINT)
+):
+    raise WorkflowError(
+        "analysis.mask_source is 'sam2' but analysis.sam2_checkpoint "
+        f"({SAM2_CHECKPOINT!r}) is not a file: put the official sam2.1_hiera_tiny.pt "
+        "(facebookresearch/sam2, Apache-2.0) at resources/weights/sam2.1_hiera_tiny.pt and set "
+        "analysis.sam2_checkpoint to it, or use mask_source: simulator"
+    )
+
 TASKS = config["tasks"]
 PVRS = config["pvrs"]
 POOLINGS = config["poolings"]
@@ -99,6 +110,11 @@ def all_rollouts():
 
 # Poolings whose attention the analysis measures: the PVR's own (ViT CLS) attention and AFA's query.
 ATTENTION_POOLINGS = [p for p in POOLINGS if p in ("pvr", "afa")]
+
+
+def sam2_reports():
+    """SAM2's IoU against the simulator masks, reported where a SAM2 checkpoint is configured."""
+    return ["reports/table_sam2_iou.csv"] if SAM2_CHECKPOINT else []
 
 
 def all_metrics():
