@@ -19,10 +19,10 @@ features:
   batch_size: 32
   device: auto
 train:
-  steps: 1500
+  steps: 1000
   batch_size: 128
   lr: 0.001
-  warmup_steps: 100
+  warmup_steps: 50
   weight_decay: 0.0
   hidden: [256, 256, 256]
   action_std: 0.1

@@ -35,6 +35,9 @@ def set_threads(n: int) -> None:
     import torch
 
     torch.set_num_threads(n)
+    # Subnormal floats run ~3x slower on x86 CPUs; TokenLearner's sigmoid maps produce them as training
+    # goes on (measured: 0.31 -> 0.10 s a step at C=1280). Flushing them is deterministic.
+    torch.set_flush_denormal(True)
 
 
 def setup_logging(log_file: str | os.PathLike | None = None, level: int = logging.INFO) -> logging.Logger:

@@ -125,7 +125,7 @@ properties:
         default: [256, 256, 256]
       action_std: {description: Fixed standard deviation of the Gaussian policy., type: number, exclusiveMinimum: 0, default: 0.1}
       val_fraction: {description: Fraction of demonstration episodes held out for the validation loss., type: number, minimum: 0, exclusiveMaximum: 1, default: 0.1}
-      multi_seed: {description: Train all seeds of a (PVR, pooling, task) together in one process., type: boolean, default: true}
+      multi_seed: {description: "Train all seeds of a (PVR, pooling, task) in one job: stacked parameters (vmap) on a GPU, one after another on a CPU, where that is faster.", type: boolean, default: true}
       tl_tokens: {description: Number of TokenLearner tokens M., type: integer, minimum: 1, default: 8}
       ss_keypoints: {description: Keypoints of Spatial Softmax (1x1 projection before the softmax)., type: integer, minimum: 1, default: 32}
       device: {description: "Torch device for training (auto, cpu, cuda, cuda:N).", type: string, pattern: "^(auto|cpu|cuda(:[0-9]+)?)$", default: auto}

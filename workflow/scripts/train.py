@@ -22,5 +22,7 @@ train_policies(
     seeds=list(snakemake.params.seeds),
     cfg=TrainConfig(**params),
     out_dirs=[Path(p).parent for p in snakemake.output.policies],
-    batched=multi_seed,
+    # Stacked parameters (vmap) pay off on a GPU; on a CPU the seeds train one after another in this
+    # same process, which measured faster (AFA, C=1280, 2 seeds: 7.2 vs 5.3 steps/s; bench/README.md).
+    batched=multi_seed and params["device"].startswith("cuda"),
 )
