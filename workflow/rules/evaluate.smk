@@ -13,10 +13,18 @@ rule evaluate:
             "results/eval/{{pvr}}/{{pooling}}/{{task}}/seed{seed}/rollouts.csv",
             seed=SEEDS,
         ),
-        frames=expand(
-            "results/eval/{{pvr}}/{{pooling}}/{{task}}/seed{seed}/frames.png",
-            seed=SEEDS,
-        ),
+        frames=[
+            report(
+                path,
+                caption="../report/frames.rst",
+                category="Rollouts",
+                subcategory="{pvr} + {pooling}",
+            )
+            for path in expand(
+                "results/eval/{{pvr}}/{{pooling}}/{{task}}/seed{seed}/frames.png",
+                seed=SEEDS,
+            )
+        ],
     log:
         "logs/evaluate/{pvr}/{pooling}/{task}.log",
     benchmark:
