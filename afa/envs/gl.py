@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import os
 
-__all__ = ["ensure_gl_backend", "GLBackendError", "gl_error_message"]
+__all__ = ["ensure_gl_backend", "GLBackendError", "gl_error_message", "preload_torchvision"]
 
 
 class GLBackendError(RuntimeError):
@@ -15,6 +15,20 @@ def ensure_gl_backend() -> str:
     """Default ``MUJOCO_GL`` to ``egl`` (headless) unless the user chose one; call before importing mujoco."""
     os.environ.setdefault("MUJOCO_GL", "egl")
     return os.environ["MUJOCO_GL"]
+
+
+def preload_torchvision() -> None:
+    """Import torchvision (when installed) before any GL context exists.
+
+    Importing torchvision after Mesa's EGL has rendered a frame kills the process with a segmentation
+    fault (seen with torch 2.14.1 / torchvision 0.29.1 and Mesa 22.3 llvmpipe), and timm and
+    transformers import torchvision. Importing it first makes the order of imports in a process that
+    both renders and runs a vision model irrelevant.
+    """
+    import importlib.util
+
+    if importlib.util.find_spec("torchvision") is not None:
+        import torchvision  # noqa: F401
 
 
 def gl_error_message(cause: BaseException) -> str:

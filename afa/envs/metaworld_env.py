@@ -10,9 +10,10 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
 
-from afa.envs.gl import GLBackendError, ensure_gl_backend, gl_error_message
+from afa.envs.gl import GLBackendError, ensure_gl_backend, gl_error_message, preload_torchvision
 
 ensure_gl_backend()  # before mujoco is imported
+preload_torchvision()  # before any GL context: a later import segfaults
 
 import mujoco  # noqa: E402
 import numpy as np  # noqa: E402
