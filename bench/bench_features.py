@@ -6,7 +6,8 @@ Makes its own demos-like HDF5 input (random 224 x 224 images, gzip, chunked per 
 demos rule writes them). "bare" = ``model.forward_features`` on an already preprocessed float batch of
 the same size on the same device; "extract" = the whole stage loop (HDF5 read + decompress,
 preprocessing, forward, global/tokens/attention to CPU, float16 HDF5 write), model build excluded.
-Prints one row per PVR with the ratio extract / bare (goal >= 0.9).
+Prints one row per PVR with the ratio extract / bare (goal >= 0.9). Both are measured after a warm-up,
+alternately, and the best of ``--repeats`` runs of each is kept (CPU timings on a shared machine drift).
 """
 
 from __future__ import annotations
@@ -61,6 +62,7 @@ def main() -> None:
     p.add_argument("--frames", type=int, default=128)
     p.add_argument("--batch-size", type=int, default=32)
     p.add_argument("--device", default="cuda" if torch.cuda.is_available() else "cpu")
+    p.add_argument("--repeats", type=int, default=3)
     args = p.parse_args()
     print(f"device={args.device} threads={torch.get_num_threads()} frames={args.frames} batch={args.batch_size}")
     print(f"{'pvr':<20} {'bare f/s':>9} {'extract f/s':>11} {'ratio':>6} {'bytes/frame':>12}")
@@ -69,13 +71,15 @@ def main() -> None:
         make_demos(demos, args.frames)
         for name in args.pvrs:
             pvr = create_pvr(name, device=args.device)
-            bare = bare_fps(pvr, args.frames, args.batch_size, args.device)
             out = Path(d) / f"{name}.h5"
             write_features(pvr, demos, Path(d) / "warmup.h5", batch_size=args.batch_size, progress=False)
-            t = time.perf_counter()
-            write_features(pvr, demos, out, batch_size=args.batch_size, progress=False)
-            _sync(args.device)
-            ext = args.frames / (time.perf_counter() - t)
+            bare = ext = 0.0
+            for _ in range(args.repeats):
+                bare = max(bare, bare_fps(pvr, args.frames, args.batch_size, args.device))
+                t = time.perf_counter()
+                write_features(pvr, demos, out, batch_size=args.batch_size, progress=False)
+                _sync(args.device)
+                ext = max(ext, args.frames / (time.perf_counter() - t))
             bpf = os.path.getsize(out) / args.frames
             print(f"{name:<20} {bare:>9.1f} {ext:>11.1f} {ext / bare:>6.2f} {bpf:>12,.0f}")
 
