@@ -144,11 +144,11 @@ def main() -> None:
         1e3 * pr["physics"], 1e3 * pr["render_id"], 1e3 * pr["render_lighting"], 1e3 * pr["render_texture"]))  # fmt: skip
 
     # Paper grid: 15 PVRs x 4 poolings x 10 tasks x 5 seeds, 3 domains x 25 rollouts x <= 175 steps.
-    jobs = 15 * 4 * 10 * 5
-    steps = jobs * 3 * 25 * 175
+    policies = 15 * 4 * 10 * 5  # evaluated in 15 * 4 * 10 jobs (one per PVR, pooling, task)
+    steps = policies * 3 * 25 * 175
     env_s = (render + physics + other_env) / n  # CPU seconds per env-step outside the PVR
     pvr_s = timings["pvr"] / n
-    print(f"\nprojection, paper grid: {jobs} eval jobs, <= {steps / 1e6:.1f} M env-steps")
+    print(f"\nprojection, paper grid: {policies} policies, <= {steps / 1e6:.1f} M env-steps")
     print(f"  simulator + render at the measured {1e3 * env_s:.1f} ms/step: {steps * env_s / 3600:.0f} core-hours "
           "(CPU-bound, llvmpipe; a GPU EGL renderer would cut this, not measured here)")  # fmt: skip
     print(f"  {a.pvr} forward at the measured {1e3 * pvr_s:.1f} ms/step on this CPU: {steps * pvr_s / 3600:.0f} core-hours; "
