@@ -27,14 +27,14 @@ def _snakemake(*args: str, cwd: Path = ROOT, timeout: int = 120) -> subprocess.C
 
 
 def test_dry_run_default_config():
-    res = _snakemake("-n")
+    res = _snakemake("-n", "--forceall")  # every job, even where results/ is already complete
     assert res.returncode == 0, res.stderr[-3000:]
     for rule in ("demos", "features", "train", "evaluate", "report", "attention_metrics"):
         assert rule in res.stdout
 
 
 def test_dry_run_paper_grid_lists_the_full_grid():
-    res = _snakemake("-n", "reports/fig_results.pdf", "--configfile", "config/paper.yaml")
+    res = _snakemake("-n", "--forceall", "reports/fig_results.pdf", "--configfile", "config/paper.yaml")
     assert res.returncode == 0, res.stderr[-3000:]
     counts = {}
     for line in res.stdout.splitlines():
