@@ -209,8 +209,14 @@ def fetch_weights(
     try:
         log.info("downloading %s -> %s", entry.url, dest)
         req = urllib.request.Request(entry.url, headers={"User-Agent": "afa-weights"})
-        with urllib.request.urlopen(req, timeout=60) as r, open(tmp, "wb") as f:
-            shutil.copyfileobj(r, f, length=1 << 20)
+        try:
+            with urllib.request.urlopen(req, timeout=60) as r, open(tmp, "wb") as f:
+                shutil.copyfileobj(r, f, length=1 << 20)
+        except OSError as e:  # URLError, timeouts, refused connections: offline machines end here
+            raise MissingWeightsError(
+                f"could not download the weights of {entry.name!r} from {entry.url} ({e}); with no internet, "
+                f"get {entry.file!r} elsewhere ({entry.source or entry.origin()}) and place it at {dest}"
+            ) from e
         found = verify_file(tmp, entry.sha256)
         if entry.sha256 is None:
             read_state_dict(tmp)  # nothing to compare with: it must at least load as a checkpoint

@@ -232,3 +232,15 @@ def test_fetch_verifies_before_renaming(tmp_path):
             with pytest.raises(ChecksumError):
                 fetch_weights("vicregl", dest_dir, manifest)
             assert list(dest_dir.iterdir()) == []  # nothing left that a rerun would trust
+
+
+def test_failed_download_names_source_and_destination(tmp_path):
+    from afa.pvr import MissingWeightsError, fetch_weights
+
+    url = (tmp_path / "nowhere" / "vicregl.pth").as_uri()  # unreachable, like any URL on an offline machine
+    manifest = tmp_path / "m.yaml"
+    manifest.write_text(yaml.safe_dump({"vicregl": {"file": "vicregl.pth", "url": url, "sha256": None}}))
+    dest_dir = tmp_path / "weights"
+    with pytest.raises(MissingWeightsError, match=r"could not download .*place it at .*vicregl\.pth"):
+        fetch_weights("vicregl", dest_dir, manifest)
+    assert list(dest_dir.iterdir()) == []
