@@ -14,9 +14,8 @@ from afa.analysis import (
     attention_metrics,
     correlations,
     load_frames,
-    plot_attention,
-    plot_correlations,
 )
+from afa.analysis_figures import plot_attention, plot_correlations
 
 SIZE = 112  # 14 x 8: the 14 x 14 token grid of a /16 ViT tiles it exactly
 DOMAINS = ["demo", "demo", "id", "lighting", "texture", "texture"]

@@ -1,6 +1,7 @@
 """Rule analysis_report: Fig. 6 (attention metrics vs OOD success) and Figs. 1/7 (heatmaps)."""
 
-from afa.analysis import correlations, plot_attention, plot_correlations
+from afa.analysis import correlations
+from afa.analysis_figures import plot_attention, plot_correlations
 from afa.utils import setup_logging
 
 setup_logging(snakemake.log[0])
