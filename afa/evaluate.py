@@ -29,7 +29,7 @@ from typing import Any
 import numpy as np
 
 from afa.io import atomic_path, require_file
-from afa.utils import stable_hash
+from afa.utils import resolve_device, stable_hash
 
 __all__ = [
     "EvalConfig",
@@ -113,11 +113,7 @@ class EvalConfig:
             raise ValueError(f"device must be 'cpu', 'cuda', 'cuda:N' or 'auto', got {self.device!r}")
 
     def resolved_device(self) -> str:
-        if self.device != "auto":
-            return self.device
-        import torch
-
-        return "cuda" if torch.cuda.is_available() else "cpu"
+        return resolve_device(self.device)
 
 
 @dataclass

@@ -24,7 +24,8 @@ from typing import Any
 import h5py
 import numpy as np
 
-from afa.io import atomic_path, require_file
+from afa.io import atomic_path, plain_value, require_file
+from afa.utils import resolve_device
 
 log = logging.getLogger(__name__)
 
@@ -67,16 +68,8 @@ class FeatureSet:
 
 def demos_sha(attrs: Any) -> str:
     """sha256 of a demos file's attributes (sorted JSON): ties a cache to the demos that made it."""
-    plain = {k: (v.decode() if isinstance(v, bytes) else v.tolist() if hasattr(v, "tolist") else v) for k, v in attrs.items()}
+    plain = {k: plain_value(v) for k, v in attrs.items()}
     return hashlib.sha256(json.dumps(plain, sort_keys=True, default=str).encode()).hexdigest()
-
-
-def _resolve_device(device: str) -> str:
-    import torch
-
-    if device == "auto":
-        return "cuda" if torch.cuda.is_available() else "cpu"
-    return device
 
 
 def extract_features(
@@ -105,7 +98,7 @@ def extract_features(
     from afa.pvr import create_pvr
 
     demos_path = require_file(demos_path, "the `demos` rule (afa.demos.generate_demos)")
-    pvr = create_pvr(pvr_name, weights_dir=weights_dir, device=_resolve_device(device))
+    pvr = create_pvr(pvr_name, weights_dir=weights_dir, device=resolve_device(device))
     return write_features(pvr, demos_path, out_path, batch_size=batch_size, progress=progress)
 
 

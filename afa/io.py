@@ -14,7 +14,7 @@ from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
 
-__all__ = ["atomic_path", "write_json_attr", "read_json_attr", "require_file"]
+__all__ = ["atomic_path", "write_json_attr", "read_json_attr", "require_file", "plain_value"]
 
 
 @contextlib.contextmanager
@@ -56,6 +56,15 @@ def read_json_attr(attrs: Any, key: str) -> Any:
     if isinstance(raw, bytes):
         raw = raw.decode()
     return json.loads(raw)
+
+
+def plain_value(v: Any) -> Any:
+    """An HDF5 attribute as a plain Python value: bytes -> str, numpy arrays/scalars -> lists/scalars."""
+    if isinstance(v, bytes):
+        return v.decode()
+    if hasattr(v, "tolist"):  # numpy arrays and numpy scalars
+        return v.tolist()
+    return v
 
 
 def require_file(path: str | os.PathLike, made_by: str) -> Path:

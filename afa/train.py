@@ -31,7 +31,7 @@ import numpy as np
 import torch
 
 import afa
-from afa.io import atomic_path
+from afa.io import atomic_path, plain_value, require_file
 from afa.policy import Policy, save_policy
 from afa.pooling import Pooling, create_pooling, list_poolings
 from afa.utils import stable_hash
@@ -138,16 +138,6 @@ class TrainData:
     demos_attrs: dict[str, Any] = field(default_factory=dict)
 
 
-def _plain(v: Any) -> Any:
-    if isinstance(v, bytes):
-        return v.decode()
-    if isinstance(v, np.ndarray):
-        return v.tolist()
-    if isinstance(v, np.generic):
-        return v.item()
-    return v
-
-
 def _check_finite(arr: Any, what: str, block: int = 512) -> None:
     """Raise ValueError naming the dataset and first bad frame if it holds NaN or inf (blockwise)."""
     for start in range(0, len(arr), block):
@@ -163,9 +153,8 @@ def load_training_data(features_path: str | os.PathLike, demos_path: str | os.Pa
     import h5py
 
     features_path, demos_path = Path(features_path), Path(demos_path)
-    for p, made_by in ((features_path, "the 'features' rule"), (demos_path, "the 'demos' rule")):
-        if not p.is_file():
-            raise FileNotFoundError(f"{p} is missing; it is made by {made_by}")
+    require_file(features_path, "the 'features' rule")
+    require_file(demos_path, "the 'demos' rule")
     with h5py.File(features_path, "r") as f, h5py.File(demos_path, "r") as d:
         for name in ("global", "episode"):
             if name not in f:
@@ -187,8 +176,8 @@ def load_training_data(features_path: str | os.PathLike, demos_path: str | os.Pa
             checks.append((f["tokens"], f"{features_path}:tokens"))
         for ds, what in checks:
             _check_finite(ds, what)
-        attrs = {k: _plain(v) for k, v in f.attrs.items()}
-        demos_attrs = {k: _plain(v) for k, v in d.attrs.items()}
+        attrs = {k: plain_value(v) for k, v in f.attrs.items()}
+        demos_attrs = {k: plain_value(v) for k, v in d.attrs.items()}
         tokens = torch.from_numpy(f["tokens"][...].astype(np.float16, copy=False)) if need_tokens else None
         num_tokens = int(f["tokens"].shape[1]) if "tokens" in f else None
         data = TrainData(
@@ -456,7 +445,7 @@ def train_policies(
     import h5py
 
     with h5py.File(features_path, "r") as f:
-        g = _plain(f.attrs.get("grid"))
+        g = plain_value(f.attrs.get("grid"))
         grid = (int(g[0]), int(g[1])) if g is not None and len(g) == 2 and min(g) > 0 else None
         probe = create_pooling(pooling, int(f["global"].shape[1]), grid, **kw)
         if probe.uses_tokens:

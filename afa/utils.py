@@ -10,7 +10,7 @@ from pathlib import Path
 
 import numpy as np
 
-__all__ = ["seed_everything", "setup_logging", "set_threads", "stable_hash"]
+__all__ = ["seed_everything", "setup_logging", "set_threads", "stable_hash", "resolve_device"]
 
 
 def seed_everything(seed: int) -> None:
@@ -50,6 +50,15 @@ def setup_logging(log_file: str | os.PathLike | None = None, level: int = loggin
         level=level, format="%(asctime)s %(levelname)s %(name)s: %(message)s", handlers=handlers, force=True
     )
     return logging.getLogger("afa")
+
+
+def resolve_device(device: str) -> str:
+    """``"auto"`` -> ``"cuda"`` when a GPU is visible, else ``"cpu"``; any other value is returned as is."""
+    if device != "auto":
+        return device
+    import torch
+
+    return "cuda" if torch.cuda.is_available() else "cpu"
 
 
 def stable_hash(*parts: object) -> int:

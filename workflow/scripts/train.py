@@ -2,18 +2,15 @@
 
 from pathlib import Path
 
-from afa.utils import set_threads, setup_logging
+from afa.utils import resolve_device, set_threads, setup_logging
 
 setup_logging(snakemake.log[0])
 set_threads(snakemake.threads)
-import torch  # noqa: E402
-
 from afa.train import TrainConfig, train_policies  # noqa: E402
 
 params = dict(snakemake.params.train)
 multi_seed = params.pop("multi_seed")
-if params.get("device") == "auto":
-    params["device"] = "cuda" if torch.cuda.is_available() else "cpu"
+params["device"] = resolve_device(params.get("device", "cpu"))
 params["hidden"] = tuple(params["hidden"])
 train_policies(
     snakemake.input.features,
