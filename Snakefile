@@ -25,10 +25,4 @@ include: "workflow/rules/report.smk"
 rule all:
     default_target: True
     input:
-        "reports/fig_results.pdf",
-        "reports/table_success.md",
-        "reports/table_pvrs.md",
-        "reports/fig_scenes.pdf",
-        "reports/textures.png",
-        "reports/fig_correlations.pdf",
-        "reports/fig_attention.pdf",
+        final_targets(),

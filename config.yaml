@@ -12,7 +12,11 @@ demos:
   max_steps: 175
   max_tries_factor: 3
 pvrs: [efficientnet_lite0, random_vit_t16]
-poolings: [pvr, ss, tl, afa]
+poolings: [global, ss, tl, afa]
+pooling_params:
+  ss: {keypoints: 32}
+  tl: {num_tokens: 8}
+  afa: {head_dim: 64}
 seeds: [0, 1]
 weights_dir: resources/weights
 features:
@@ -28,8 +32,6 @@ train:
   action_std: 0.1
   val_fraction: 0.2
   multi_seed: true
-  tl_tokens: 8
-  ss_keypoints: 32
 evaluate:
   domains: [id, lighting, texture]
   n_rollouts: 3

@@ -1,8 +1,8 @@
 """Figures of the attention analysis: Fig. 6 (attention metrics vs OOD success) and Figs. 1/7 (heatmaps).
 
 :func:`plot_correlations` -> ``reports/fig_correlations.pdf``; :func:`plot_attention` ->
-``reports/fig_attention.pdf``. The numbers come from :mod:`afa.analysis` (metrics CSVs, frames files,
-the correlation table); this module only draws them.
+``reports/fig_attention.pdf``. The numbers come from artifacts (metric tables, the correlation table,
+frames, cached features of the frames, policies); this module only draws them.
 """
 
 from __future__ import annotations
@@ -11,23 +11,15 @@ import logging
 import math
 import os
 from collections.abc import Sequence
-from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from afa.analysis import (
-    GROUP_COLORS,
-    GROUP_LABELS,
-    GROUPS,
-    NO_ATTENTION_NOTE,
-    _load_pvr,
-    correlation_points,
-    frame_attention,
-    load_frames,
-)
-from afa.attention import upsample_attention
-from afa.io import atomic_path
+from afa.attention import NO_ATTENTION_NOTE, frame_attention, upsample_attention
+from afa.correlations import GROUP_COLORS, GROUP_LABELS, GROUPS, correlation_points
+from afa.io import atomic_path, display_label
+from afa.io import features as features_file
+from afa.io.frames import load_frames
 
 __all__ = ["plot_correlations", "plot_attention"]
 
@@ -41,7 +33,7 @@ def _trend(ax: Any, x: np.ndarray, y: np.ndarray, color: str, lw: float, ls: str
 
 
 def plot_correlations(
-    correlations_csv: str | os.PathLike | None,
+    correlations_csv: str | os.PathLike,
     metric_csvs: Sequence[str | os.PathLike],
     success_table_csv: str | os.PathLike,
     out_pdf: str | os.PathLike,
@@ -53,8 +45,8 @@ def plot_correlations(
     """The paper's Fig. 6: attention mass (left) and entropy (right) against OOD success across PVRs.
 
     Raw PVR red, PVR+AFA blue (a thin line joins a PVR's two points), overall trend grey; rho of each group
-    in the legend (from ``correlations_csv``, the table of :func:`correlations`, when given; else computed
-    here). Random-init controls are drawn
+    in the legend (from ``correlations_csv``, the table of :func:`afa.correlations.correlations`). Random-init
+    controls are drawn
     hollow and left out of the correlations. With fewer than 3 PVRs the figure says that no correlation is
     defined.
     """
@@ -65,9 +57,7 @@ def plot_correlations(
     import pandas as pd
 
     pts = correlation_points(metric_csvs, success_table_csv, metric_domain, success_domain)
-    corr = None
-    if correlations_csv is not None and Path(correlations_csv).is_file():
-        corr = pd.read_csv(correlations_csv)
+    corr = pd.read_csv(correlations_csv)  # the table of afa.correlations.correlations
     fig, axes = plt.subplots(1, 2, figsize=(9.0, 3.8), constrained_layout=True)
     for ax, metric, xlabel in zip(axes, ("mass", "entropy"),
                                   ("attention mass in robot + object mask", "normalised attention entropy")):
@@ -76,20 +66,13 @@ def plot_correlations(
             if len(g) == 2 and np.isfinite(g[metric].astype(float)).all():
                 ax.plot(g[metric], g["success"], color="0.8", lw=0.6, zorder=0)
         for group in ("pvr", "afa", "pooled"):
-            g_all = pts[pts["pooling"].isin(GROUPS[group])]
+            g_all = pts[pts["source"].isin(GROUPS[group])]
             g = g_all[~g_all["random_init"]]
             x, y = g[metric].to_numpy(float), g["success"].to_numpy(float)
             n = int((np.isfinite(x) & np.isfinite(y)).sum())
-            rho = math.nan
-            if corr is not None:
-                sel = corr[(corr.group == group) & (corr.metric == metric) & (corr.metric_domain == metric_domain)
-                           & (corr.method == method)]  # fmt: skip
-                rho = float(sel["rho"].iloc[0]) if len(sel) else math.nan
-            elif n >= 3 and np.ptp(x[np.isfinite(x)]) > 0 and np.ptp(y) > 0:
-                from afa.stats import correlation
-
-                ok = np.isfinite(x) & np.isfinite(y)
-                rho = correlation(x[ok], y[ok], method, reps=200, seed=0)["rho"]
+            sel = corr[(corr.group == group) & (corr.metric == metric) & (corr.metric_domain == metric_domain)
+                       & (corr.method == method)]  # fmt: skip
+            rho = float(sel["rho"].iloc[0]) if len(sel) else math.nan
             sym = "r" if method == "pearson" else "\u03c1s"
             rho_txt = f"{sym} = {rho:.2f}" if math.isfinite(rho) else f"{sym} n/a (n={n})"
             color = GROUP_COLORS[group]
@@ -120,7 +103,7 @@ def plot_correlations(
                     bbox=dict(fc="white", ec="0.7", alpha=0.8))  # fmt: skip
         if pts.empty or not np.isfinite(pts[metric].astype(float)).any():
             ax.set_xlim(0, 1)
-    cnn = pts[(pts["pooling"] == "pvr") & ~np.isfinite(pts["mass"].astype(float))]
+    cnn = pts[(pts["source"] == "pvr") & ~np.isfinite(pts["mass"].astype(float))]
     note = f" (raw PVR without attention, not drawn: {', '.join(cnn['label'].astype(str))})" if len(cnn) else ""
     fig.suptitle(f"Attention on '{metric_domain}' frames vs {success_domain.upper()} success{note}", fontsize=9)
     with atomic_path(out_pdf) as tmp:
@@ -143,44 +126,65 @@ def _pick_frames(frames: dict[str, Any], domains: Sequence[str] | None, per_doma
 
 
 def _policy_index(policy_paths: Sequence[str | os.PathLike]) -> dict[tuple[str, str], str]:
-    """(pvr, task) -> path of the first ``afa`` policy for it (read from the checkpoints' configs)."""
-    import torch
+    """(pvr, task) -> path of the first policy with a learned query (read from the checkpoints' configs)."""
+    from afa.io.checkpoint import read_checkpoint
+    from afa.pooling import get_pooling
 
     index: dict[tuple[str, str], str] = {}
     for p in policy_paths:
-        if not Path(p).is_file():
-            continue
-        cfg = torch.load(p, map_location="cpu", weights_only=True).get("config", {})
-        if cfg.get("pooling") == "afa":
+        _, cfg = read_checkpoint(p)
+        if get_pooling(cfg["pooling"]).attention_source == "query":
             index.setdefault((str(cfg.get("pvr")), str(cfg.get("task"))), str(p))
     return index
 
 
+def _attention_rows(feature_paths: Sequence[str | os.PathLike], pol: dict[tuple[str, str], str], task: str,
+                    idx: list[int], proprio: np.ndarray) -> list[tuple[str, np.ndarray | None, Any, str]]:
+    """Per PVR: its own CLS attention and its AFA policy's query attention on the chosen frames."""
+    from afa.policy import load_policy
+
+    rows: list[tuple[str, np.ndarray | None, Any, str]] = []
+    for path in feature_paths:
+        feats = features_file.load_features(path)
+        if feats.attrs.get("task") != task:
+            continue
+        sub = features_file.FeatureSet(feats.global_feat[idx], feats.tokens[idx],
+                                       None if feats.attention is None else feats.attention[idx],
+                                       feats.episode[idx], feats.step[idx], feats.attrs)  # fmt: skip
+        label = display_label(feats.attrs.get("label", feats.pvr), feats.random_init)
+        rows.append((label, frame_attention(sub, "pvr", None, proprio), feats.grid, NO_ATTENTION_NOTE))
+        attn, why = None, f"no AFA policy of {feats.pvr} on {task}"
+        if (feats.pvr, task) in pol:
+            policy, _ = load_policy(pol[(feats.pvr, task)])
+            attn = frame_attention(sub, "query", policy, proprio)
+        rows.append((f"{label} + AFA", attn, feats.grid, why))
+    return rows
+
+
 def plot_attention(
-    frames_paths: str | os.PathLike | Sequence[str | os.PathLike],
-    policy_paths: str | os.PathLike | Sequence[str | os.PathLike] | None,
-    pvr_names: Any,
+    frames_paths: Sequence[str | os.PathLike],
+    feature_paths: Sequence[str | os.PathLike],
+    policy_paths: Sequence[str | os.PathLike],
     out_pdf: str | os.PathLike,
-    weights_dir: str | os.PathLike = "resources/weights",
     task: str | None = None,
     domains: Sequence[str] | None = ("id", "lighting", "texture"),
     frames_per_domain: int = 1,
     max_pvrs: int = 6,
-    device: str = "cpu",
 ) -> None:
     """The paper's Figs. 1/7: frames of every domain and the attention heatmaps of PVR vs PVR+AFA.
 
-    One task (``task``, else the first frames file that has an AFA policy of the first PVR). Columns: frames
-    (mid-rollout, first rollout of each domain); rows: the frame with the object of interest circled green,
-    then per PVR (at most ``max_pvrs``) its own last-layer CLS attention ("no attention" for a CNN) and the
-    AFA query's attention (mean over heads) of its ``afa`` policy on that task. Heatmaps are bilinearly
-    upsampled (mass preserving) and scaled to their maximum per panel.
+    One task (``task``, else the first frames file with an AFA policy). Columns: frames (mid-rollout, first
+    rollout of each domain); rows: the frame with the object of interest circled green, then per PVR (at
+    most ``max_pvrs``) its own last-layer CLS attention ("no attention" for a CNN) and the AFA query's
+    attention (mean over heads) of its ``afa`` policy on that task. Everything is read from artifacts: the
+    frames, the PVRs' cached features of the frames (tokens and CLS attention) and the policies. Heatmaps
+    are bilinearly upsampled (mass preserving) and scaled to their maximum per panel.
 
     Args:
-        frames_paths: one or several ``results/analysis/frames/{task}.h5``.
-        policy_paths: ``afa`` policy checkpoints (matched to PVR and task through their configs); may be
+        frames_paths: ``results/analysis/frames/{task}.h5`` files.
+        feature_paths: ``results/analysis/features/{pvr}/{task}.h5`` (the order of the rows).
+        policy_paths: policies with a learned query (matched to PVR and task through their configs); may be
             empty, then the AFA rows say so.
-        pvr_names: one PVR name (or built PVR) or a list of them.
         out_pdf: the figure.
     """
     import matplotlib
@@ -189,47 +193,21 @@ def plot_attention(
     import matplotlib.pyplot as plt
     from matplotlib.patches import Circle
 
-    as_list = lambda v: [] if v is None else ([v] if isinstance(v, (str, os.PathLike)) else list(v))  # noqa: E731
-    frames_paths, policy_paths = as_list(frames_paths), as_list(policy_paths)
-    pvrs = [pvr_names] if not isinstance(pvr_names, (list, tuple)) else list(pvr_names)
-    if len(pvrs) > max_pvrs:
-        log.info("fig_attention: drawing the first %d of %d PVRs", max_pvrs, len(pvrs))
-        pvrs = pvrs[:max_pvrs]
-    pol = _policy_index(policy_paths)
-    names = [p if isinstance(p, str) else getattr(p, "name", "pvr") for p in pvrs]
-    by_task = {}
-    for p in frames_paths:
-        fr = load_frames(p)
-        by_task[str(fr["attrs"]["task"])] = fr
+    pol = _policy_index(list(policy_paths))
+    by_task = {str(fr["attrs"]["task"]): fr for fr in (load_frames(p) for p in frames_paths)}
     if not by_task:
         raise ValueError("plot_attention: no frames file given")
     if task is None:
-        task = next((t for t in by_task if (names[0], t) in pol), next(iter(by_task)))
+        task = next((t for t in by_task if any(k[1] == t for k in pol)), next(iter(by_task)))
     if task not in by_task:
         raise ValueError(f"plot_attention: no frames of task {task!r} among {sorted(by_task)}")
     frames = by_task[task]
     idx = _pick_frames(frames, domains, frames_per_domain)
     if not idx:
         raise ValueError(f"frames of {task} have no domain among {domains}")
-    images, proprio = frames["images"][idx], frames["proprio"][idx]
+    images = frames["images"][idx]
     H, W = images.shape[1:3]
-
-    rows: list[tuple[str, np.ndarray | None, tuple[int, int] | None, str]] = []
-    for name, spec in zip(names, pvrs):
-        pvr = _load_pvr(spec, weights_dir, device)
-        label = str(getattr(pvr, "label", name))
-        if getattr(pvr, "random_init", False) and "random" not in label:
-            label += " (random init)"
-        attn, _ = frame_attention(pvr, "pvr", None, images, proprio)
-        rows.append((label, attn, tuple(pvr.grid), NO_ATTENTION_NOTE))
-        afa_attn, why = None, f"no AFA policy of {name} on {task}"
-        if (name, task) in pol:
-            from afa.policy import load_policy
-
-            policy, _ = load_policy(pol[(name, task)], map_location=device)
-            afa_attn, _ = frame_attention(pvr, "afa", policy, images, proprio)
-        rows.append((f"{label} + AFA", afa_attn, tuple(pvr.grid), why))
-
+    rows = _attention_rows(list(feature_paths), pol, task, idx, frames["proprio"][idx])[: 2 * max_pvrs]
     n = len(idx)
     fig, axes = plt.subplots(1 + len(rows), n, figsize=(1.7 * n + 0.4, 1.7 * (1 + len(rows)) + 0.3),
                              squeeze=False, constrained_layout=True)  # fmt: skip

@@ -34,6 +34,8 @@ from typing import Any
 import numpy as np
 
 __all__ = [
+    "NO_ATTENTION_NOTE",
+    "frame_attention",
     "as_numpy",
     "upsample_attention",
     "attention_entropy",
@@ -212,3 +214,35 @@ def jaccard(a: Any, b: Any) -> np.ndarray:
     union = (x | y).sum(axis=(-2, -1))
     with np.errstate(invalid="ignore", divide="ignore"):
         return np.where(union > 0, inter / np.maximum(union, 1), np.nan)
+
+
+NO_ATTENTION_NOTE = "no attention (CNN global feature)"
+
+
+def frame_attention(feats: Any, source: str, policy: Any, proprio: np.ndarray,
+                    batch_size: int = 64) -> np.ndarray | None:
+    """Token attention ``(N, heads, L)`` of every cached frame from ``source``, or None where there is none.
+
+    Args:
+        feats: the cached features of the frames (tokens needed for ``query``).
+        source: a pooling's ``attention_source``: ``pvr`` (the cached CLS attention; None for a CNN), ``query``
+            (the trained policy's pooling query on the cached tokens, rounded through float16 as at
+            training), ``none``.
+        policy: the trained ``afa.policy.Policy`` (needed for ``query``). proprio: ``(N, 4)`` float32.
+    """
+    import torch
+
+    if source == "pvr":
+        return None if feats.attention is None else feats.attention.astype(np.float32)
+    if source != "query":
+        return None
+    if policy is None:
+        raise ValueError("a pooling with a learned query needs the trained policy for its attention")
+    out = []
+    with torch.inference_mode():
+        for s in range(0, len(feats), batch_size):
+            tok = torch.from_numpy(feats.tokens[s : s + batch_size]).float()
+            g = torch.from_numpy(feats.global_feat[s : s + batch_size])
+            _, attn = policy(tok, g, torch.from_numpy(np.asarray(proprio[s : s + batch_size], np.float32)), return_attention=True)
+            out.append(attn.float().cpu().numpy())
+    return np.concatenate(out)

@@ -2,8 +2,8 @@
 
 Episode try ``i`` uses the train layout (task, "train", i); only successful episodes are kept, up to
 ``n_episodes * max_tries_factor`` tries. Frames are appended to the HDF5 file episode by episode, so memory
-stays at one episode whatever the number of demos. The layout is in docs/design.md; in short, frame ``t``
-of an episode holds the observation before action ``t`` and ``success[t]`` is the success flag after it.
+stays at one episode whatever the number of demos. The file's layout, writer and reader are in
+:mod:`afa.io.demos`.
 """
 
 from __future__ import annotations
@@ -21,6 +21,7 @@ import numpy as np
 import afa
 from afa.envs import EnvConfig, layout_seed
 from afa.io import atomic_path
+from afa.io import demos as demos_file
 
 __all__ = ["DemoConfig", "generate_demos"]
 
@@ -72,47 +73,6 @@ def _run_episode(env: Any, index: int, max_steps: int) -> dict[str, np.ndarray]:
     }
 
 
-def _create_datasets(f: Any, size: int, max_steps: int) -> None:
-    f.create_dataset(
-        "images",
-        (0, size, size, 3),
-        np.uint8,
-        maxshape=(None, size, size, 3),
-        chunks=(1, size, size, 3),
-        compression="gzip",
-        compression_opts=4,
-    )
-    f.create_dataset(
-        "masks",
-        (0, size, size),
-        np.uint8,
-        maxshape=(None, size, size),
-        chunks=(1, size, size),
-        compression="gzip",
-        compression_opts=4,
-    )
-    for key, dtype, tail in (
-        ("proprio", np.float32, (4,)),
-        ("actions", np.float32, (4,)),
-        ("success", bool, ()),
-        ("episode", np.int32, ()),
-        ("step", np.int32, ()),
-    ):
-        f.create_dataset(
-            key, (0, *tail), dtype, maxshape=(None, *tail), chunks=(max_steps, *tail), compression="gzip"
-        )
-
-
-def _append(f: Any, ep: dict[str, np.ndarray], episode: int) -> None:
-    n = len(ep["actions"])
-    ep = dict(ep, episode=np.full(n, episode, np.int32), step=np.arange(n, dtype=np.int32))
-    for key, arr in ep.items():
-        d = f[key]
-        start = d.shape[0]
-        d.resize(start + n, axis=0)
-        d[start:] = arr
-
-
 def generate_demos(
     cfg: DemoConfig, env_cfg: EnvConfig, out_path: str | os.PathLike, progress: bool = True
 ) -> dict[str, Any]:
@@ -142,7 +102,7 @@ def generate_demos(
     offsets = [0]
     n_tries = 0
     with atomic_path(out_path) as tmp, h5py.File(tmp, "w") as f, VisuomotorEnv(env_cfg, masks=True) as env:
-        _create_datasets(f, env_cfg.image_size, cfg.max_steps)
+        demos_file.create_datasets(f, env_cfg.image_size, cfg.max_steps)
         bar = tqdm(total=cfg.n_episodes, desc=f"demos {env_cfg.task}", unit="demo", disable=not progress)
         for index in range(cfg.max_tries):
             ep = _run_episode(env, index, cfg.max_steps)
@@ -156,7 +116,7 @@ def generate_demos(
                 "success" if ok else "failure",
             )
             if ok:
-                _append(f, ep, len(kept_tries))
+                demos_file.append_episode(f, ep, len(kept_tries))
                 kept_tries.append(index)
                 offsets.append(offsets[-1] + len(ep["actions"]))
                 bar.update(1)
@@ -174,14 +134,11 @@ def generate_demos(
                 cfg.n_episodes,
                 n_tries,
             )
-        eps = f.create_group("episodes")
-        eps.create_dataset("offsets", data=np.asarray(offsets, np.int64))
-        eps.create_dataset("layout_index", data=np.asarray(kept_tries, np.int32))
-        eps.create_dataset(
-            "layout_seed",
-            data=np.asarray([layout_seed(env_cfg.task, "train", i) for i in kept_tries], np.int64),
-        )
-        f.attrs.update(
+        demos_file.write_index(
+            f,
+            offsets,
+            kept_tries,
+            [layout_seed(env_cfg.task, "train", i) for i in kept_tries],
             {
                 "task": env_cfg.task,
                 "camera": env_cfg.camera,
@@ -196,8 +153,7 @@ def generate_demos(
                 "mujoco_version": metadata.version("mujoco"),
                 "config": json.dumps({"demos": asdict(cfg), "env": env_cfg.to_dict()}, sort_keys=True),
                 "afa_version": afa.__version__,
-                "mask_labels": json.dumps({"0": "scene", "1": "robot", "2": "object"}),
-            }
+            },
         )
     seconds = time.perf_counter() - t0
     stats = {

@@ -17,12 +17,12 @@ import numpy as np
 import torch
 from torch import nn
 
-from afa.io import atomic_path
+from afa.io import checkpoint as checkpoint_file
 from afa.pooling import Pooling, create_pooling
 
 __all__ = ["Policy", "save_policy", "load_policy", "truncated_normal", "check_features_match"]
 
-CHECKPOINT_FORMAT = 1
+CHECKPOINT_FORMAT = checkpoint_file.FORMAT
 
 
 def truncated_normal(
@@ -102,7 +102,7 @@ class Policy(nn.Module):
 
         Args:
             tokens: (B, L, C) local tokens (float16 caches are cast to the model's dtype here), or None
-                for the ``pvr`` pooling.
+                for the ``global`` pooling.
             global_feat: (B, C); proprio: (B, proprio_dim) raw (normalised inside).
         """
         dtype = self.proprio_mean.dtype
@@ -176,20 +176,17 @@ def save_policy(path: str | os.PathLike, policy: Policy, config: Mapping[str, An
     """Write ``{"state_dict", "config"}`` atomically; ``config`` (pvr, task, seed, feature attrs, ...)
     is merged with the architecture (``policy.model_config()``, which wins on conflicts).
 
-    Everything is tensors and plain Python values, so ``torch.load(weights_only=True)`` reads it.
+    Everything is tensors and plain Python values, so ``torch.load(weights_only=True)`` reads it; the file's
+    layout is :mod:`afa.io.checkpoint`.
     """
     cfg = _plain_config({**dict(config), **policy.model_config(), "format": CHECKPOINT_FORMAT})
     state = {k: v.detach().cpu().clone() for k, v in policy.state_dict().items()}
-    with atomic_path(path) as tmp:
-        torch.save({"state_dict": state, "config": cfg}, tmp)
+    checkpoint_file.write_checkpoint(path, state, cfg)
 
 
 def load_policy(path: str | os.PathLike, map_location: str | torch.device = "cpu") -> tuple[Policy, dict[str, Any]]:
     """Rebuild a Policy (eval mode) from a checkpoint written by ``save_policy``; returns (policy, config)."""
-    ckpt = torch.load(path, map_location=map_location, weights_only=True)
-    if not isinstance(ckpt, dict) or "state_dict" not in ckpt or "config" not in ckpt:
-        raise ValueError(f"{path} is not a policy checkpoint (expected keys 'state_dict' and 'config')")
-    cfg = ckpt["config"]
+    state, cfg = checkpoint_file.read_checkpoint(path, map_location=map_location)
     pooling = create_pooling(cfg["pooling"], cfg["in_features"], cfg["grid"], **cfg["pooling_kwargs"])
     policy = Policy(
         pooling,
@@ -198,7 +195,7 @@ def load_policy(path: str | os.PathLike, map_location: str | torch.device = "cpu
         hidden=cfg["hidden"],
         action_std=cfg["action_std"],
     )
-    policy.load_state_dict(ckpt["state_dict"], strict=True)
+    policy.load_state_dict(state, strict=True)
     policy.to(map_location).eval()
     return policy, cfg
 

@@ -18,13 +18,13 @@ from typing import Any
 import numpy as np
 
 from afa import stats
-from afa.io import atomic_path
+from afa.io import atomic_path, display_label, parse_bool
+from afa.io.rollouts import load_rollouts
 from afa.utils import stable_hash
 
 __all__ = [
     "AGG_DOMAINS",
-    "POOLING_ORDER",
-    "POOLING_LABELS",
+    "pooling_label",
     "TABLE_COLUMNS",
     "PER_TASK_COLUMNS",
     "aggregate",
@@ -44,11 +44,6 @@ AGG_DOMAINS: dict[str, tuple[str, ...]] = {
     "texture": ("texture",),
 }
 DOMAIN_LABELS = {"id": "ID", "ood": "OOD", "lighting": "Lighting", "texture": "Texture"}
-#: The paper's order and names of the four policies of each PVR.
-POOLING_ORDER: tuple[str, ...] = ("pvr", "tl", "ss", "afa")
-POOLING_LABELS = {"pvr": "PVR", "tl": "PVR+TL", "ss": "PVR+SS", "afa": "PVR+AFA"}
-
-ROLLOUT_REQUIRED = ("pvr", "pooling", "task", "seed", "domain", "rollout", "success", "random_init")
 TABLE_COLUMNS = ("pvr", "label", "random_init", "pooling", "domain", "iqm", "ci_low", "ci_high", "n_runs", "n_tasks")
 PER_TASK_COLUMNS = (
     "pvr", "label", "random_init", "pooling", "domain", "task", "iqm", "mean", "std", "n_seeds", "n_rollouts",
@@ -68,34 +63,19 @@ def pvr_label(name: str) -> str:
 # --------------------------------------------------------------------------------------------------
 # aggregation
 # --------------------------------------------------------------------------------------------------
-def load_rollouts(rollout_csvs: Sequence[str | os.PathLike]) -> Any:
-    """Concatenate rollout tables; refuse missing columns and duplicated rollouts."""
-    import pandas as pd
+def pooling_label(name: str) -> str:
+    """A pooling's display label, owned by the pooling (the paper's: "PVR", "PVR+AFA")."""
+    from afa.pooling import get_pooling
 
-    if not rollout_csvs:
-        raise ValueError("no rollout tables given")
-    frames = []
-    for p in rollout_csvs:
-        df = pd.read_csv(p, keep_default_na=False, dtype={"error": str, "scene": str})
-        missing = [c for c in ROLLOUT_REQUIRED if c not in df.columns]
-        if missing:
-            raise ValueError(f"{p}: missing columns {missing}; it is made by rule evaluate (afa.evaluate)")
-        frames.append(df)
-    df = pd.concat(frames, ignore_index=True)
-    df["seed"] = df["seed"].astype(int)
-    df["rollout"] = df["rollout"].astype(int)
-    df["success"] = df["success"].astype(float)
-    df["random_init"] = df["random_init"].astype(str).str.lower().isin(["1", "true", "1.0"])
-    key = ["pvr", "pooling", "task", "seed", "domain", "rollout"]
-    dup = df.duplicated(key, keep=False)
-    if dup.any():
-        raise ValueError(f"duplicated rollouts in the inputs, e.g. {df.loc[dup, key].iloc[0].to_dict()}")
-    return df
+    return get_pooling(name).label
 
 
-def _ordered(values: Sequence[str], order: Sequence[str]) -> list[str]:
+def _pooling_order(values: Sequence[str]) -> list[str]:
+    """The poolings present, in the paper's order (each pooling's ``paper_order``)."""
+    from afa.pooling import get_pooling
+
     seen = list(dict.fromkeys(values))
-    return [v for v in order if v in seen] + [v for v in seen if v not in order]
+    return sorted(seen, key=lambda p: (get_pooling(p).paper_order, seen.index(p)))
 
 
 def _run_success(df: Any, domains: tuple[str, ...]) -> Any:
@@ -133,7 +113,7 @@ def aggregate(
     out_md: str | os.PathLike,
     out_per_task_csv: str | os.PathLike,
     out_per_task_md: str | os.PathLike,
-    reps: int = 2000,
+    bootstrap_reps: int = 2000,
     seed: int = 0,
 ) -> Any:
     """Write the success tables (CSV + Markdown, overall and per task) from rollout tables.
@@ -144,7 +124,7 @@ def aggregate(
         out_md: Markdown version (percent, IQM [95% CI]).
         out_per_task_csv: per-task table (columns ``PER_TASK_COLUMNS``): IQM and mean over seeds.
         out_per_task_md: Markdown version, one table per domain.
-        reps: bootstrap replicates per interval.
+        bootstrap_reps: bootstrap replicates per interval.
         seed: seed of the bootstrap (each row derives its own from it and its key: reproducible).
 
     Returns:
@@ -154,7 +134,7 @@ def aggregate(
 
     df = load_rollouts(rollout_csvs)
     pvrs = list(dict.fromkeys(df["pvr"]))
-    poolings = _ordered(df["pooling"], POOLING_ORDER)
+    poolings = _pooling_order(df["pooling"])
     random_init = df.groupby("pvr")["random_init"].first().to_dict()
     labels = {p: pvr_label(p) for p in pvrs}
 
@@ -170,7 +150,7 @@ def aggregate(
                     continue
                 m, tasks, seeds = _score_matrix(runs, pvr, pooling)
                 lo, hi = stats.stratified_bootstrap_ci(
-                    m, stat=stats.iqm, reps=reps, seed=stable_hash("report", seed, pvr, pooling, domain)
+                    m, stat=stats.iqm, reps=bootstrap_reps, seed=stable_hash("report", seed, pvr, pooling, domain)
                 )
                 rows.append(
                     dict(pvr=pvr, label=labels[pvr], random_init=bool(random_init[pvr]), pooling=pooling,
@@ -196,15 +176,10 @@ def aggregate(
     with atomic_path(out_per_task_csv) as tmp:
         per_task.to_csv(tmp, index=False, float_format="%.6g")
     with atomic_path(out_md) as tmp:
-        Path(tmp).write_text(_table_markdown(table, reps))
+        Path(tmp).write_text(_table_markdown(table, bootstrap_reps))
     with atomic_path(out_per_task_md) as tmp:
         Path(tmp).write_text(_per_task_markdown(per_task))
     return table
-
-
-def _display_label(label: str, random_init: bool) -> str:
-    """The label with "(random init)" for random-weight controls (once, whether or not the registry has it)."""
-    return f"{label} (random init)" if random_init and "random init" not in label.lower() else label
 
 
 def _md_table(header: Sequence[str], body: Sequence[Sequence[str]]) -> str:
@@ -226,7 +201,7 @@ def _table_markdown(table: Any, reps: int) -> str:
             if d in g.index else "-"
             for d in domains
         ]  # fmt: skip
-        body.append([_display_label(first["label"], bool(first["random_init"])), POOLING_LABELS.get(pooling, pooling),
+        body.append([display_label(first["label"], bool(first["random_init"])), pooling_label(pooling),
                      *cells])  # fmt: skip
     head = (
         "# Success rate (%): IQM over seeds x tasks [95% stratified-bootstrap CI]\n\n"
@@ -246,7 +221,7 @@ def _per_task_markdown(per_task: Any) -> str:
             g = g.set_index("task")
             first = g.iloc[0]
             body.append(
-                [_display_label(first["label"], bool(first["random_init"])), POOLING_LABELS.get(pooling, pooling)]
+                [display_label(first["label"], bool(first["random_init"])), pooling_label(pooling)]
                 + [f"{_fmt_pct(g.loc[t, 'mean'])}" if t in g.index else "-" for t in tasks]
             )
         out.append(f"\n## {DOMAIN_LABELS[domain]}\n\n" + _md_table(["PVR", "Policy", *tasks], body))
@@ -279,12 +254,12 @@ def plot_results(table_csv: str | os.PathLike, out_pdf: str | os.PathLike, domai
     missing = [c for c in TABLE_COLUMNS if c not in table.columns]
     if missing:
         raise ValueError(f"{table_csv}: missing columns {missing}; it is made by rule report (afa.report.aggregate)")
-    table["random_init"] = table["random_init"].astype(str).str.lower().isin(["1", "true", "1.0"])
+    table["random_init"] = table["random_init"].map(parse_bool).astype(bool)
     domains = [d for d in domains if d in set(table["domain"])]
     if not domains:
         raise ValueError(f"{table_csv} has none of the domains to plot")
     pvrs = list(dict.fromkeys(table["pvr"]))
-    poolings = _ordered(table["pooling"], POOLING_ORDER)
+    poolings = _pooling_order(table["pooling"])
 
     n = len(pvrs)
     ncols = ncols or min(n, 4)
@@ -312,9 +287,9 @@ def plot_results(table_csv: str | os.PathLike, out_pdf: str | os.PathLike, domai
                 for xi, yi, hi_i in zip(xs, y, hi):
                     if np.isfinite(yi):
                         ax.text(xi, min(hi_i, 100) + 1.5, f"{yi:.0f}", ha="center", va="bottom", fontsize=6)
-            title = _display_label(str(sub["label"].iloc[0]), rand)
+            title = display_label(str(sub["label"].iloc[0]), rand)
             ax.set_title(title, color="0.35" if rand else "black", fontstyle="italic" if rand else "normal")
-            ax.set_xticks(x, [POOLING_LABELS.get(p, p) for p in poolings], rotation=0)
+            ax.set_xticks(x, [pooling_label(p) for p in poolings], rotation=0)
             ax.tick_params(axis="x", length=0, labelsize=7)
             ax.set_ylim(0, 109)
             ax.set_yticks([0, 25, 50, 75, 100])

@@ -28,7 +28,6 @@ __all__ = [
     "Prompt",
     "prompts_from_sim_mask",
     "Sam2Segmenter",
-    "segment",
     "mask_iou",
 ]
 
@@ -209,11 +208,6 @@ class Sam2Segmenter:
         if len(images) == 0:
             return np.zeros((0, 0, 0), dtype=np.uint8)
         return np.stack([self.segment_one(im, pr) for im, pr in zip(images, prompts)])
-
-
-def segment(images: np.ndarray, prompts: list[list[Prompt]], segmenter: Sam2Segmenter) -> np.ndarray:
-    """Functional form of :meth:`Sam2Segmenter.segment`."""
-    return segmenter.segment(images, prompts)
 
 
 def mask_iou(pred: np.ndarray, ref: np.ndarray, labels: tuple[int, ...] = FOREGROUND_LABELS) -> dict[str, float]:

@@ -1,22 +1,17 @@
 """Stage ``train``: behaviour cloning of pooling + MLP policies on cached PVR features.
 
-``train_policies(features, demos, pooling, seeds, cfg, out_dirs)`` reads the feature cache and the demos
-once into memory (tokens stay float16 and are cast per batch), splits the frames by episode into train
-and validation (deterministic, the same for every seed), and trains every seed in one process:
-the seeds' parameters are stacked (``torch.func.stack_module_state``) and one vmapped
-``functional_call`` runs them all on their own minibatches. Adam's update is elementwise, so one Adam
-over the stacked tensors is exactly one Adam per seed. Each seed's randomness (initial weights,
-minibatch order) comes only from that seed, so a seed trained with others matches the seed trained alone
-up to floating-point summation order (vmapped matmuls run as batched kernels, whose accumulation
-order may differ from the unbatched ones in the last bits; tests bound the difference).
+``train_policies(features, demos, pooling, pooling_params, seeds, cfg, out_dirs)`` reads the feature cache
+(:mod:`afa.io.features`) and the demos (:mod:`afa.io.demos`) once into memory (tokens stay float16 and are
+cast per batch), splits the frames by episode into train and validation (deterministic, the same for every
+seed), and trains every seed in one process through a seed strategy (:mod:`afa.seeds`: stacked parameters
+on a GPU, one after another on a CPU).
 
-Writes per seed: ``policy.pt`` (state_dict + plain config), ``train_curve.csv``, ``train_curve.png``,
+Writes per seed: ``policy.pt`` (:mod:`afa.io.checkpoint`), ``train_curve.csv`` and ``train_curve.png``,
 each atomically (a killed job leaves no file a rerun would trust).
 """
 
 from __future__ import annotations
 
-import copy
 import csv
 import logging
 import math
@@ -31,87 +26,18 @@ import numpy as np
 import torch
 
 import afa
-from afa.io import atomic_path, plain_value, require_file
+from afa.config import TrainConfig
+from afa.io import atomic_path
+from afa.io import demos as demos_file
+from afa.io import features as features_file
 from afa.policy import Policy, save_policy
-from afa.pooling import Pooling, create_pooling, list_poolings
-from afa.utils import stable_hash
+from afa.pooling import Pooling, create_pooling
+from afa.seeds import make_strategy
+from afa.utils import resolve_device, stable_hash
 
 __all__ = ["TrainConfig", "TrainData", "load_training_data", "fit", "train_policies", "lr_at", "split_episodes"]
 
 log = logging.getLogger("afa.train")
-
-
-@dataclass
-class TrainConfig:
-    """Hyper-parameters of policy training (paper: batch 128, 80K steps, cosine schedule with warm-up).
-
-    Attributes:
-        steps: optimiser steps. batch_size: frames per step and seed.
-        lr: peak learning rate of Adam (the paper does not give it; 1e-4 as the closest peer, PVM-Robotics).
-        warmup_steps: linear warm-up from lr/warmup_steps to lr, then cosine decay to 0 at ``steps``.
-        weight_decay: Adam's L2 penalty. hidden: MLP hidden widths. action_std: fixed Gaussian std.
-        val_fraction: fraction of episodes held out for the validation loss (0 = none).
-        tl_tokens: TokenLearner's M. ss_keypoints: Spatial Softmax keypoints K (0 = every channel).
-        pooling_kwargs: further keyword arguments of ``create_pooling`` (override the two above).
-        eval_every: steps between rows of the training curve (validation loss, mean train loss).
-        device: "cpu" or "cuda[:n]".
-    """
-
-    steps: int = 80_000
-    batch_size: int = 128
-    lr: float = 1e-4
-    warmup_steps: int = 1000
-    weight_decay: float = 0.0
-    hidden: tuple[int, ...] = (256, 256, 256)
-    action_std: float = 0.1
-    val_fraction: float = 0.1
-    tl_tokens: int = 8
-    ss_keypoints: int = 32
-    pooling_kwargs: dict[str, Any] = field(default_factory=dict)
-    eval_every: int = 1000
-    device: str = "cpu"
-
-    def __post_init__(self) -> None:
-        def bad(name: str, allowed: str) -> ValueError:
-            return ValueError(f"TrainConfig.{name} = {getattr(self, name)!r} is invalid; allowed: {allowed}")
-
-        for name in ("steps", "batch_size", "tl_tokens", "eval_every"):
-            if isinstance(getattr(self, name), bool) or int(getattr(self, name)) != getattr(self, name) or getattr(self, name) < 1:
-                raise bad(name, "an integer >= 1")
-            setattr(self, name, int(getattr(self, name)))
-        if int(self.ss_keypoints) != self.ss_keypoints or self.ss_keypoints < 0:
-            raise bad("ss_keypoints", "an integer >= 0 (0 = one keypoint per channel)")
-        self.ss_keypoints = int(self.ss_keypoints)
-        if int(self.warmup_steps) != self.warmup_steps or not 0 <= self.warmup_steps <= self.steps:
-            raise bad("warmup_steps", f"an integer in [0, steps={self.steps}]")
-        self.warmup_steps = int(self.warmup_steps)
-        if not (math.isfinite(self.lr) and self.lr > 0):
-            raise bad("lr", "a finite number > 0")
-        if not (math.isfinite(self.weight_decay) and self.weight_decay >= 0):
-            raise bad("weight_decay", "a finite number >= 0")
-        if not (math.isfinite(self.action_std) and self.action_std > 0):
-            raise bad("action_std", "a finite number > 0")
-        if not 0 <= self.val_fraction < 1:
-            raise bad("val_fraction", "a number in [0, 1)")
-        try:
-            self.hidden = tuple(int(h) for h in self.hidden)
-        except (TypeError, ValueError):
-            raise bad("hidden", "a non-empty list of positive integers") from None
-        if not self.hidden or min(self.hidden) < 1:
-            raise bad("hidden", "a non-empty list of positive integers")
-        if not isinstance(self.pooling_kwargs, dict):
-            raise bad("pooling_kwargs", "a mapping of create_pooling keyword arguments")
-        if not (self.device == "cpu" or self.device == "cuda" or self.device.startswith("cuda:")):
-            raise bad("device", '"cpu", "cuda" or "cuda:<n>"')
-
-    def pooling_kwargs_for(self, pooling: str) -> dict[str, Any]:
-        """The create_pooling keyword arguments this config implies for ``pooling``."""
-        kw: dict[str, Any] = {}
-        if pooling == "tl":
-            kw["num_tokens"] = self.tl_tokens
-        elif pooling == "ss":
-            kw["keypoints"] = self.ss_keypoints or None
-        return {**kw, **self.pooling_kwargs}
 
 
 def lr_at(step: int, cfg: TrainConfig) -> float:
@@ -125,7 +51,7 @@ def lr_at(step: int, cfg: TrainConfig) -> float:
 # -- data -----------------------------------------------------------------------------------------------
 @dataclass
 class TrainData:
-    """Everything training reads, in memory. tokens stay float16 (cast per batch); None for ``pvr``."""
+    """Everything training reads, in memory. tokens stay float16 (cast per batch); None when not needed."""
 
     global_feat: torch.Tensor  # (N, C) float32
     tokens: torch.Tensor | None  # (N, L, C) float16
@@ -133,12 +59,12 @@ class TrainData:
     actions: torch.Tensor  # (N, A) float32
     episode: np.ndarray  # (N,) int
     grid: tuple[int, int] | None = None
-    num_tokens: int | None = None
-    attrs: dict[str, Any] = field(default_factory=dict)  # the feature cache's attrs (plain values)
+    num_tokens: int | None = None  # local tokens per frame (L)
+    attrs: dict[str, Any] = field(default_factory=dict)  # the feature cache's decoded attrs
     demos_attrs: dict[str, Any] = field(default_factory=dict)
 
 
-def _check_finite(arr: Any, what: str, block: int = 512) -> None:
+def _check_finite(arr: np.ndarray, what: str, block: int = 512) -> None:
     """Raise ValueError naming the dataset and first bad frame if it holds NaN or inf (blockwise)."""
     for start in range(0, len(arr), block):
         chunk = torch.from_numpy(np.asarray(arr[start : start + block]))
@@ -150,51 +76,35 @@ def _check_finite(arr: Any, what: str, block: int = 512) -> None:
 
 def load_training_data(features_path: str | os.PathLike, demos_path: str | os.PathLike, need_tokens: bool = True) -> TrainData:
     """Read the feature cache and the demos (same frame order) into memory, checking they belong together."""
-    import h5py
-
-    features_path, demos_path = Path(features_path), Path(demos_path)
-    require_file(features_path, "the 'features' rule")
-    require_file(demos_path, "the 'demos' rule")
-    with h5py.File(features_path, "r") as f, h5py.File(demos_path, "r") as d:
-        for name in ("global", "episode"):
-            if name not in f:
-                raise ValueError(f"{features_path} has no dataset {name!r}; is it a feature cache?")
-        for name in ("proprio", "actions", "episode"):
-            if name not in d:
-                raise ValueError(f"{demos_path} has no dataset {name!r}; is it a demos file?")
-        n = f["global"].shape[0]
-        if d["actions"].shape[0] != n or not np.array_equal(f["episode"][...], d["episode"][...]):
-            raise ValueError(
-                f"{features_path} ({n} frames) does not match the frames of {demos_path} "
-                f"({d['actions'].shape[0]} frames); rebuild the features from these demos"
-            )
-        if need_tokens and "tokens" not in f:
-            raise ValueError(f"{features_path} has no local 'tokens'; this pooling needs them")
-        checks = [(f["global"], f"{features_path}:global"), (d["proprio"], f"{demos_path}:proprio"),
-                  (d["actions"], f"{demos_path}:actions")]
-        if need_tokens:
-            checks.append((f["tokens"], f"{features_path}:tokens"))
-        for ds, what in checks:
-            _check_finite(ds, what)
-        attrs = {k: plain_value(v) for k, v in f.attrs.items()}
-        demos_attrs = {k: plain_value(v) for k, v in d.attrs.items()}
-        tokens = torch.from_numpy(f["tokens"][...].astype(np.float16, copy=False)) if need_tokens else None
-        num_tokens = int(f["tokens"].shape[1]) if "tokens" in f else None
-        data = TrainData(
-            global_feat=torch.from_numpy(f["global"][...].astype(np.float32, copy=False)),
-            tokens=tokens,
-            proprio=torch.from_numpy(d["proprio"][...].astype(np.float32, copy=False)),
-            actions=torch.from_numpy(d["actions"][...].astype(np.float32, copy=False)),
-            episode=d["episode"][...].astype(np.int64),
-            num_tokens=num_tokens,
-            attrs=attrs,
-            demos_attrs=demos_attrs,
+    feats = features_file.load_features(features_path, tokens=need_tokens, attention=False)
+    demos = demos_file.read_demos(demos_path, ("proprio", "actions", "episode"))
+    n = len(feats)
+    if len(demos["actions"]) != n or not np.array_equal(feats.episode, demos["episode"]):
+        raise ValueError(
+            f"{features_path} ({n} frames) does not match the frames of {demos_path} "
+            f"({len(demos['actions'])} frames); rebuild the features from these demos"
         )
-    if attrs.get("task") and demos_attrs.get("task") and attrs["task"] != demos_attrs["task"]:
-        raise ValueError(f"{features_path} was made for task {attrs['task']!r} but {demos_path} is {demos_attrs['task']!r}")
-    g = attrs.get("grid")
-    data.grid = (int(g[0]), int(g[1])) if g is not None and len(g) == 2 and min(g) > 0 else None
-    return data
+    if feats.attrs.get("task") and demos["attrs"].get("task") and feats.attrs["task"] != demos["attrs"]["task"]:
+        raise ValueError(f"{features_path} was made for task {feats.attrs['task']!r} but {demos_path} is "
+                         f"{demos['attrs']['task']!r}")  # fmt: skip
+    checks = [(feats.global_feat, f"{features_path}:global"), (demos["proprio"], f"{demos_path}:proprio"),
+              (demos["actions"], f"{demos_path}:actions")]  # fmt: skip
+    if need_tokens:
+        checks.append((feats.tokens, f"{features_path}:tokens"))
+    for arr, what in checks:
+        _check_finite(arr, what)
+    header = features_file.read_header(features_path)
+    return TrainData(
+        global_feat=torch.from_numpy(feats.global_feat),
+        tokens=torch.from_numpy(feats.tokens) if need_tokens else None,
+        proprio=torch.from_numpy(demos["proprio"].astype(np.float32, copy=False)),
+        actions=torch.from_numpy(demos["actions"].astype(np.float32, copy=False)),
+        episode=demos["episode"].astype(np.int64),
+        grid=feats.grid,
+        num_tokens=header.num_tokens,
+        attrs=feats.attrs,
+        demos_attrs=demos["attrs"],
+    )
 
 
 def split_episodes(episode: np.ndarray, val_fraction: float) -> tuple[np.ndarray, np.ndarray]:
@@ -233,11 +143,11 @@ class _Batches:
 
 
 def build_policy(seed: int, pooling: str, in_features: int, grid: tuple[int, int] | None,
-                 pooling_kwargs: dict[str, Any], cfg: TrainConfig, proprio_dim: int = 4, action_dim: int = 4) -> Policy:
+                 pooling_params: dict[str, Any], cfg: TrainConfig, proprio_dim: int = 4, action_dim: int = 4) -> Policy:
     """A freshly initialised policy whose weights depend only on ``seed`` (built on CPU)."""
     with torch.random.fork_rng(devices=[]):
         torch.manual_seed(seed)
-        pool: Pooling = create_pooling(pooling, in_features, grid, **pooling_kwargs)
+        pool: Pooling = create_pooling(pooling, in_features, grid, **pooling_params)
         return Policy(pool, proprio_dim=proprio_dim, action_dim=action_dim, hidden=cfg.hidden, action_std=cfg.action_std)
 
 
@@ -248,134 +158,85 @@ class SeedResult:
     curve: list[dict[str, float]]
 
 
-def fit(data: TrainData, pooling: str, seeds: Sequence[int], cfg: TrainConfig, batched: bool | None = None,
-        progress: bool = True) -> list[SeedResult]:
-    """Train one policy per seed on ``data``; ``batched`` (default: when there are several seeds) stacks them."""
-    if pooling not in list_poolings():
-        raise ValueError(f"unknown pooling {pooling!r}; known poolings: {', '.join(list_poolings())}")
-    seeds = [int(s) for s in seeds]
-    if not seeds or len(set(seeds)) != len(seeds):
-        raise ValueError(f"seeds must be distinct and non-empty, got {seeds}")
-    batched = len(seeds) > 1 if batched is None else batched
-    device = torch.device(cfg.device)
-    kw = cfg.pooling_kwargs_for(pooling)
-    in_features = int(data.global_feat.shape[1])
-    policies = [build_policy(s, pooling, in_features, data.grid, kw, cfg, data.proprio.shape[1], data.actions.shape[1])
-                for s in seeds]
-    uses_tokens = policies[0].pooling.uses_tokens
-    if uses_tokens:
+class _Inputs:
+    """The training tensors on the device; ``gather`` turns frame indices into model inputs."""
+
+    def __init__(self, data: TrainData, uses_tokens: bool, device: torch.device) -> None:
+        self.tokens = data.tokens.to(device) if uses_tokens else None
+        self.g, self.p, self.a = data.global_feat.to(device), data.proprio.to(device), data.actions.to(device)
+
+    def gather(self, idx: torch.Tensor) -> tuple[Any, torch.Tensor, torch.Tensor, torch.Tensor]:
+        tok = self.tokens[idx].float() if self.tokens is not None else None  # float16 cache -> float32 per batch
+        return tok, self.g[idx], self.p[idx], self.a[idx]
+
+
+def _val_losses(strategy: Any, inputs: _Inputs, val_idx: np.ndarray, n_seeds: int, batch: int, device: Any) -> list[float]:
+    if len(val_idx) == 0:
+        return [float("nan")] * n_seeds
+    tot = torch.zeros(n_seeds, dtype=torch.float64, device=device)
+    vi = torch.as_tensor(val_idx, device=device)
+    for start in range(0, len(vi), batch):
+        tok, g, pr, a = inputs.gather(vi[start : start + batch])
+        tot += ((strategy.predict_shared(tok, g, pr) - a) ** 2).sum(dim=(1, 2)).double()  # (S,)
+    return (tot / (len(val_idx) * inputs.a.shape[1])).tolist()
+
+
+def _init_policies(data: TrainData, pooling: str, pooling_params: dict[str, Any], seeds: list[int],
+                   cfg: TrainConfig, train_idx: np.ndarray, device: torch.device) -> list[Policy]:
+    policies = [build_policy(s, pooling, int(data.global_feat.shape[1]), data.grid, pooling_params, cfg,
+                             data.proprio.shape[1], data.actions.shape[1]) for s in seeds]  # fmt: skip
+    if policies[0].pooling.uses_tokens:
         if data.tokens is None:
             raise ValueError(f"pooling {pooling!r} needs the local tokens; they were not loaded")
         policies[0].pooling.check_tokens(int(data.tokens.shape[1]))
-    train_idx, val_idx = split_episodes(data.episode, cfg.val_fraction)
-    if len(train_idx) == 0:
-        raise ValueError("no training frames")
     pmean = data.proprio[train_idx].mean(0)
     pstd = data.proprio[train_idx].std(0, unbiased=False)
     for p in policies:
         p.set_proprio_stats(pmean, pstd)
         p.to(device).train()
+    return policies
 
-    tokens = data.tokens.to(device) if uses_tokens else None
-    gfeat, prop, acts = data.global_feat.to(device), data.proprio.to(device), data.actions.to(device)
+
+def fit(data: TrainData, pooling: str, seeds: Sequence[int], cfg: TrainConfig, pooling_params: dict[str, Any] | None = None,
+        stacked: bool | None = None, progress: bool = True) -> list[SeedResult]:
+    """Train one policy per seed on ``data``; ``stacked`` (default: several seeds on a GPU) picks the strategy."""
+    seeds = [int(s) for s in seeds]
+    if not seeds or len(set(seeds)) != len(seeds):
+        raise ValueError(f"seeds must be distinct and non-empty, got {seeds}")
+    device = torch.device(resolve_device(cfg.device))
+    stacked = (len(seeds) > 1 and device.type == "cuda") if stacked is None else stacked
+    train_idx, val_idx = split_episodes(data.episode, cfg.val_fraction)
+    if len(train_idx) == 0:
+        raise ValueError("no training frames")
+    policies = _init_policies(data, pooling, dict(pooling_params or {}), seeds, cfg, train_idx, device)
+    inputs = _Inputs(data, policies[0].pooling.uses_tokens, device)
+    strategy = make_strategy(policies, cfg.lr, cfg.weight_decay, stacked)
     train_idx_t = torch.as_tensor(train_idx, device=device)
     samplers = [_Batches(len(train_idx), cfg.batch_size, s) for s in seeds]
-    S = len(seeds)
-
-    if batched:
-        from torch.func import functional_call, stack_module_state, vmap
-
-        params, buffers = stack_module_state(policies)
-        base = copy.deepcopy(policies[0]).to("meta")
-
-        def one(p: dict, b: dict, tok: torch.Tensor | None, g: torch.Tensor, pr: torch.Tensor) -> torch.Tensor:
-            return functional_call(base, (p, b), (tok, g, pr))
-
-        def forward(tok, g, pr, shared: bool = False):  # (S, B, ...) inputs, or shared (B, ...) ones
-            d = None if shared else 0
-            return vmap(one, in_dims=(0, 0, None if tok is None else d, d, d))(params, buffers, tok, g, pr)
-
-        opt = torch.optim.Adam(list(params.values()), lr=cfg.lr, weight_decay=cfg.weight_decay)
-    else:
-        opt_list = [torch.optim.Adam(p.parameters(), lr=cfg.lr, weight_decay=cfg.weight_decay) for p in policies]
-
-    def gather(idx: torch.Tensor):  # frame indices (..., B) -> model inputs
-        tok = tokens[idx].float() if tokens is not None else None  # float16 cache -> float32 per batch
-        return tok, gfeat[idx], prop[idx], acts[idx]
-
-    @torch.no_grad()
-    def val_losses() -> list[float]:
-        if len(val_idx) == 0:
-            return [float("nan")] * S
-        tot = torch.zeros(S, dtype=torch.float64, device=device)
-        vi = torch.as_tensor(val_idx, device=device)
-        for start in range(0, len(vi), cfg.batch_size):
-            tok, g, pr, a = gather(vi[start : start + cfg.batch_size])
-            if batched:
-                pred = forward(tok, g, pr, shared=True)  # (S, b, A)
-                tot += ((pred - a) ** 2).sum(dim=(1, 2)).double()
-            else:
-                for k, p in enumerate(policies):
-                    tot[k] += ((p(tok, g, pr) - a) ** 2).sum().double()
-        return (tot / (len(val_idx) * acts.shape[1])).tolist()
-
     curves: list[list[dict[str, float]]] = [[] for _ in seeds]
-    run_sum = torch.zeros(S, dtype=torch.float64, device=device)
-    run_n = 0
-    t0 = time.perf_counter()
+    run_sum, run_n, t0 = torch.zeros(len(seeds), dtype=torch.float64, device=device), 0, time.perf_counter()
     for step in range(cfg.steps):
         lr = lr_at(step, cfg)
         idx = train_idx_t[torch.stack([b.next() for b in samplers]).to(device)]  # (S, B)
-        if batched:
-            for group in opt.param_groups:
-                group["lr"] = lr
-            tok, g, pr, a = gather(idx)
-            pred = forward(tok, g, pr)  # (S, B, A)
-            losses = ((pred - a) ** 2).mean(dim=(1, 2))  # (S,) each seed's own MSE
-            opt.zero_grad(set_to_none=True)
-            losses.sum().backward()  # d(sum)/d(seed k's params) = d(loss_k)/d(params_k)
-            opt.step()
-            losses = losses.detach()
-        else:
-            out = []
-            for k, (p, o) in enumerate(zip(policies, opt_list)):
-                for group in o.param_groups:
-                    group["lr"] = lr
-                tok, g, pr, a = gather(idx[k])
-                loss = ((p(tok, g, pr) - a) ** 2).mean()
-                o.zero_grad(set_to_none=True)
-                loss.backward()
-                o.step()
-                out.append(loss.detach())
-            losses = torch.stack(out)
+        losses = strategy.step([inputs.gather(idx[k]) for k in range(len(seeds))], lr)
         if not bool(torch.isfinite(losses).all()):
             bad = [s for s, v in zip(seeds, losses.tolist()) if not math.isfinite(v)]
-            raise FloatingPointError(
-                f"training loss became NaN/inf at step {step + 1} for seed(s) {bad} (pooling {pooling!r}, "
-                f"lr {lr:.3g}); lower TrainConfig.lr or check the feature cache"
-            )
+            raise FloatingPointError(f"training loss became NaN/inf at step {step + 1} for seed(s) {bad} (pooling "
+                                     f"{pooling!r}, lr {lr:.3g}); lower train.lr or check the feature cache")  # fmt: skip
         run_sum += losses.double()
         run_n += 1
         if (step + 1) % cfg.eval_every == 0 or step + 1 == cfg.steps:
-            vals = val_losses()
-            for k in range(S):
-                curves[k].append({"step": step + 1, "lr": lr, "train_loss": float(run_sum[k]) / run_n, "val_loss": vals[k]})
+            vals = _val_losses(strategy, inputs, val_idx, len(seeds), cfg.batch_size, device)
+            means = [float(run_sum[k]) / run_n for k in range(len(seeds))]
+            for k in range(len(seeds)):
+                curves[k].append({"step": step + 1, "lr": lr, "train_loss": means[k], "val_loss": vals[k]})
             if progress:
-                rate = (step + 1) / (time.perf_counter() - t0)
-                log.info("pooling %s step %d/%d (%.1f steps/s) train %s val %s", pooling, step + 1, cfg.steps, rate,
-                         " ".join(f"{float(run_sum[k]) / run_n:.4g}" for k in range(S)),
-                         " ".join(f"{v:.4g}" for v in vals))
+                log.info("pooling %s step %d/%d (%.1f steps/s) train %s val %s", pooling, step + 1, cfg.steps,
+                         (step + 1) / (time.perf_counter() - t0), " ".join(f"{v:.4g}" for v in means),
+                         " ".join(f"{v:.4g}" for v in vals))  # fmt: skip
             run_sum.zero_()
             run_n = 0
-
-    if batched:  # unstack: seed k's slice of every stacked tensor back into its own module
-        with torch.no_grad():
-            for k, p in enumerate(policies):
-                for name, t in p.named_parameters():
-                    t.copy_(params[name][k])
-                for name, t in p.named_buffers():
-                    t.copy_(buffers[name][k])
-    return [SeedResult(s, p.cpu().eval(), c) for s, p, c in zip(seeds, policies, curves)]
+    return [SeedResult(s, p.cpu().eval(), c) for s, p, c in zip(seeds, strategy.policies(), curves)]
 
 
 # -- outputs --------------------------------------------------------------------------------------------
@@ -405,12 +266,19 @@ def _write_curve(out_dir: Path, curve: list[dict[str, float]], title: str) -> No
     ax.legend(fontsize=8)
     fig.tight_layout()
     with atomic_path(out_dir / "train_curve.png") as tmp:
-        fig.savefig(tmp)
+        fig.savefig(tmp, metadata={"Software": None})
     plt.close(fig)
 
 
-_FEATURE_ATTRS = ("pvr", "label", "random_init", "embed_dim", "grid", "num_prefix_tokens", "num_heads",
-                  "weights_sha256", "preprocessing", "demos_sha", "task")
+def _probe(features_path: str | os.PathLike, pooling: str, pooling_params: dict[str, Any]) -> Pooling:
+    """Fail before reading gigabytes if the pooling cannot apply to this PVR's tokens (from the header)."""
+    header = features_file.read_header(features_path)
+    probe = create_pooling(pooling, header.embed_dim, header.grid, **pooling_params)
+    if probe.uses_tokens:
+        if not header.has_tokens:
+            raise ValueError(f"{features_path} has no local 'tokens'; pooling {pooling!r} needs them")
+        probe.check_tokens(int(header.num_tokens))
+    return probe
 
 
 def train_policies(
@@ -420,16 +288,18 @@ def train_policies(
     seeds: Sequence[int],
     cfg: TrainConfig,
     out_dirs: Sequence[str | os.PathLike],
+    pooling_params: dict[str, Any] | None = None,
     progress: bool = True,
-    batched: bool | None = None,
+    stacked: bool | None = None,
 ) -> list[dict[str, Any]]:
     """Train ``pooling`` policies for every seed on one (PVR, task) feature cache; one output folder per seed.
 
     Args:
         features_path: results/features/{pvr}/{task}.h5. demos_path: results/demos/{task}.h5.
-        pooling: registry key (``pvr``, ``ss``, ``tl``, ``afa``). seeds: one per output folder.
+        pooling: registry key (``global``, ``ss``, ``tl``, ``afa``). seeds: one per output folder.
         cfg: TrainConfig. out_dirs: results/policies/{pvr}/{pooling}/{task}/seed{seed}/, same order as seeds.
-        batched: stack all seeds in one vmapped model (default: when there are several seeds).
+        pooling_params: the pooling's constructor arguments (config ``pooling_params[pooling]``).
+        stacked: stack all seeds in one vmapped model (default: several seeds on a GPU).
     Returns:
         per seed, the checkpoint config (includes the final train/validation losses).
     Raises:
@@ -438,22 +308,10 @@ def train_policies(
     """
     if len(out_dirs) != len(seeds):
         raise ValueError(f"{len(seeds)} seeds but {len(out_dirs)} output folders")
-    if pooling not in list_poolings():
-        raise ValueError(f"unknown pooling {pooling!r}; known poolings: {', '.join(list_poolings())}")
-    kw = cfg.pooling_kwargs_for(pooling)
-    # Fail before reading gigabytes if the pooling cannot apply to this PVR's tokens (grid from the attrs).
-    import h5py
-
-    with h5py.File(features_path, "r") as f:
-        g = plain_value(f.attrs.get("grid"))
-        grid = (int(g[0]), int(g[1])) if g is not None and len(g) == 2 and min(g) > 0 else None
-        probe = create_pooling(pooling, int(f["global"].shape[1]), grid, **kw)
-        if probe.uses_tokens:
-            if "tokens" not in f:
-                raise ValueError(f"{features_path} has no local 'tokens'; pooling {pooling!r} needs them")
-            probe.check_tokens(int(f["tokens"].shape[1]))
+    pooling_params = dict(pooling_params or {})
+    probe = _probe(features_path, pooling, pooling_params)
     data = load_training_data(features_path, demos_path, need_tokens=probe.uses_tokens)
-    results = fit(data, pooling, seeds, cfg, batched=batched, progress=progress)
+    results = fit(data, pooling, seeds, cfg, pooling_params, stacked=stacked, progress=progress)
     train_idx, val_idx = split_episodes(data.episode, cfg.val_fraction)
     task = data.demos_attrs.get("task") or Path(features_path).stem
     pvr = data.attrs.get("pvr") or Path(features_path).parent.name
@@ -465,11 +323,8 @@ def train_policies(
             "pvr": pvr,
             "task": task,
             "seed": res.seed,
-            "num_tokens": data.num_tokens,
-            "features_attrs": {k: (data.attrs[k] if data.attrs[k] != "" else None)
-                               for k in _FEATURE_ATTRS if k in data.attrs},
-            "features_path": str(features_path),
-            "demos_path": str(demos_path),
+            "feature_tokens": data.num_tokens,
+            "features_attrs": {k: data.attrs[k] for k in features_file.CHECKPOINT_ATTRS if k in data.attrs},
             "train": {**asdict(cfg), "hidden": list(cfg.hidden)},
             "train_frames": int(len(train_idx)),
             "val_episodes": sorted(int(e) for e in np.unique(data.episode[val_idx])),

@@ -1,26 +1,18 @@
-"""Small foundations: seeding, logging set-up, thread control."""
+"""Small foundations: logging set-up, thread control, device resolution, a stable hash.
+
+Seeds come only from the ``{seed}`` wildcard: each consumer derives its own generator from it
+(``stable_hash``-keyed torch generators for minibatches and actions, ``torch.manual_seed(seed)`` inside
+``fork_rng`` for a policy's initial weights), so no global random state is ever relied on.
+"""
 
 from __future__ import annotations
 
 import logging
 import os
-import random
 import sys
 from pathlib import Path
 
-import numpy as np
-
-__all__ = ["seed_everything", "setup_logging", "set_threads", "stable_hash", "resolve_device"]
-
-
-def seed_everything(seed: int) -> None:
-    """Seed python, numpy and torch (if imported). Call once per job with the `{seed}` wildcard."""
-    random.seed(seed)
-    np.random.seed(seed % (2**32))
-    if "torch" in sys.modules:
-        import torch
-
-        torch.manual_seed(seed)
+__all__ = ["setup_logging", "set_threads", "stable_hash", "resolve_device"]
 
 
 def set_threads(n: int) -> None:

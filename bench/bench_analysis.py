@@ -2,22 +2,30 @@
 
     python bench/bench_analysis.py [--pvr random_vit_t16] [--frames 32] [--size 224] [--sam2]
 
-Parts timed per frame: the PVR forward (``encode``, which also returns the CLS attention of ViTs), the AFA
-query attention of a policy on those tokens, the metrics (upsampling, mass, entropy, top-90 % Jaccard on
-the mean map and per head), and optionally SAM2 (random weights: the cost is that of the real model) on one
-image. Simulator masks come with the frames (rendered once by ``make_analysis_frames``), so they cost
-nothing here. Prints seconds per frame and ratios to the PVR forward.
+The PVR runs once per frame in the ``frame_features`` rule (its forward also returns the CLS attention of
+ViTs); the analysis reads that cache. Parts timed per frame: the PVR forward (``encode``), reading the cache
+back (``load_features``, tokens included), the AFA query attention of a policy on the cached tokens
+(``frame_attention``), the metrics (upsampling, mass, entropy, top-90 % Jaccard on the mean map and per head),
+and optionally SAM2 (random weights: the cost is that of the real model) on one image. Simulator masks come
+with the frames (rendered once by ``make_analysis_frames``), so they cost nothing here. Prints seconds per
+frame and ratios to the PVR forward.
 """
 
 from __future__ import annotations
 
 import argparse
+import tempfile
 import time
+from pathlib import Path
 
+import h5py
 import numpy as np
 import torch
 
-from afa.analysis import _per_frame_metrics, frame_attention
+from afa.analysis import _per_frame_metrics
+from afa.attention import frame_attention
+from afa.features import write_features
+from afa.io.features import load_features
 from afa.policy import Policy
 from afa.pooling import create_pooling
 from afa.pvr import create_pvr
@@ -60,24 +68,28 @@ def main() -> None:
             for i in range(0, n, args.batch):
                 pvr.encode(torch.from_numpy(images[i : i + args.batch]))
 
-    with torch.inference_mode():
-        enc = [pvr.encode(torch.from_numpy(images[i : i + args.batch])) for i in range(0, n, args.batch)]
-    tokens = torch.cat([e.tokens for e in enc]).half().float()
-    glob = torch.cat([e.global_feat for e in enc])
+    with tempfile.TemporaryDirectory() as d:
+        frames_path, cache = Path(d) / "frames.h5", Path(d) / "features.h5"
+        with h5py.File(frames_path, "w") as f:
+            f.create_dataset("images", data=images, chunks=(1, s, s, 3), compression="gzip")
+            f["rollout"] = np.zeros(n, np.int32)
+            f["step"] = np.arange(n, dtype=np.int32)
+            f.attrs.update(task="bench", camera="corner", image_size=s)
+        write_features(pvr, frames_path, cache, batch_size=args.batch, progress=False, source_rule="analysis_frames")
+        t_load = timed(lambda: load_features(cache)) / n
+        feats = load_features(cache)
 
     def afa_only() -> None:
-        with torch.inference_mode():
-            for i in range(0, n, args.batch):
-                policy(tokens[i : i + args.batch], glob[i : i + args.batch], torch.from_numpy(proprio[i : i + args.batch]),
-                       return_attention=True)  # fmt: skip
+        frame_attention(feats, "query", policy, proprio, args.batch)
 
-    attn, kind = frame_attention(pvr, "afa", policy, images, proprio, args.batch)
+    attn = frame_attention(feats, "query", policy, proprio, args.batch)
     t_fwd = timed(forward) / n
     t_afa = timed(afa_only) / n
     t_metrics = timed(lambda: _per_frame_metrics(attn, masks, grid, 0.9)) / n
     print(f"PVR {args.pvr} ({'random init' if pvr.random_init else 'pretrained'}), {n} frames {s}x{s}, "
           f"batch {args.batch}, {args.threads} threads, {attn.shape[1]} AFA heads, {attn.shape[2]} tokens")  # fmt: skip
-    rows = [("PVR forward (encode, incl. CLS attention)", t_fwd), ("AFA query attention (policy forward)", t_afa),
+    rows = [("PVR forward (encode, incl. CLS attention)", t_fwd), ("read the cached features (HDF5)", t_load),
+            ("AFA query attention (policy forward, cached tokens)", t_afa),
             ("metrics (upsample, mass, entropy, Jaccard, per head)", t_metrics)]  # fmt: skip
     if args.sam2:
         from afa.sam2_masks import Sam2Segmenter, prompts_from_sim_mask
@@ -87,8 +99,10 @@ def main() -> None:
         rows.append(("SAM2 masks (set_image + 2 prompts, per frame)", timed(lambda: seg.segment(images[:1], pr), 1)))
     for name, t in rows:
         print(f"  {name:<55s} {t * 1e3:9.2f} ms/frame  {t / t_fwd:7.3f} x forward")
-    total = t_fwd + t_afa + t_metrics
-    print(f"  {'analysis total (forward + AFA + metrics)':<55s} {total * 1e3:9.2f} ms/frame  {total / t_fwd:7.3f} x forward")
+    analysis = t_load + t_afa + t_metrics
+    print(f"  {'analysis stage (read + AFA + metrics)':<55s} {analysis * 1e3:9.2f} ms/frame  {analysis / t_fwd:7.3f} x forward")
+    total = t_fwd + analysis
+    print(f"  {'total with the features (forward + analysis)':<55s} {total * 1e3:9.2f} ms/frame  {total / t_fwd:7.3f} x forward")
 
 
 if __name__ == "__main__":

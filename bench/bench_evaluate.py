@@ -26,12 +26,13 @@ import warnings
 import numpy as np
 import torch
 
+from afa.config import EvalConfig
 from afa.envs import EnvConfig, VisuomotorEnv
 from afa.envs.perturb import sample_scene
-from afa.evaluate import EvalConfig, run_rollouts
 from afa.policy import Policy
 from afa.pooling import create_pooling
 from afa.pvr import create_pvr
+from afa.rollouts import run_rollouts
 from afa.utils import stable_hash
 
 

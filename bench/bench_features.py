@@ -34,7 +34,7 @@ def make_demos(path: Path, n: int, size: int = 224) -> None:
             ds[i : i + 32] = rng.integers(0, 256, (min(32, n - i), size, size, 3), dtype=np.uint8)
         f.create_dataset("episode", data=np.zeros(n, np.int32))
         f.create_dataset("step", data=np.arange(n, dtype=np.int32))
-        f.attrs["task"] = "bench"
+        f.attrs.update(task="bench", camera="corner", image_size=size)  # recorded in the cache, as from demos
 
 
 def bare_fps(pvr, n: int, batch_size: int, device: str) -> float:

@@ -9,7 +9,7 @@
    seed (5 fresh ``python`` processes run one after another, each importing torch and reading the cache,
    as 5 Snakemake jobs would), plus the in-process sequential loop to separate the two effects.
 
-Usage: python bench/bench_train.py [--steps 20] [--frames 500] [--threads 2] [--poolings pvr,ss,tl,afa]
+Usage: python bench/bench_train.py [--steps 20] [--frames 500] [--threads 2] [--poolings global,ss,tl,afa]
 """
 
 from __future__ import annotations
@@ -82,18 +82,19 @@ def bench_one(feat: Path, demos: Path, mem: TrainData, pooling: str, cfg: TrainC
     t_mem = time.perf_counter() - t
 
     t = time.perf_counter()
-    data = load_training_data(feat, demos, need_tokens=pooling != "pvr")
+    data = load_training_data(feat, demos, need_tokens=pooling != "global")
     t_load = time.perf_counter() - t
     fit(data, pooling, [0], cfg, progress=False)
     t_cache = time.perf_counter() - t
     del data
 
     t = time.perf_counter()
-    train_policies(feat, demos, pooling, SEEDS, cfg, [tmp / pooling / f"seed{s}" for s in SEEDS], progress=False)
+    train_policies(feat, demos, pooling, SEEDS, cfg, [tmp / pooling / f"seed{s}" for s in SEEDS], progress=False,
+                   stacked=True)
     t_stacked = time.perf_counter() - t
 
     t = time.perf_counter()
-    fit(mem, pooling, SEEDS, cfg, batched=False, progress=False)
+    fit(mem, pooling, SEEDS, cfg, stacked=False, progress=False)
     t_loop = time.perf_counter() - t
 
     t_proc = math.nan
@@ -112,7 +113,7 @@ def main() -> None:
     ap.add_argument("--steps", type=int, default=20)
     ap.add_argument("--frames", type=int, default=500)
     ap.add_argument("--threads", type=int, default=2)
-    ap.add_argument("--poolings", default="pvr,ss,tl,afa")
+    ap.add_argument("--poolings", default="global,ss,tl,afa")
     ap.add_argument("--sizes", default=",".join(SIZES))
     ap.add_argument("--skip-processes", action="store_true", help="skip the one-process-per-seed runs")
     args = ap.parse_args()

@@ -14,7 +14,11 @@ demos:
   max_steps: 175
   max_tries_factor: 3
 pvrs: [mae, vc1, dino, ibot, dinov2, vit, clip, mocov2, densecl, swav, vicregl, vfs, vip, r3m, dinov3]
-poolings: [pvr, ss, tl, afa]
+poolings: [global, ss, tl, afa]
+pooling_params:
+  ss: {keypoints: 32}
+  tl: {num_tokens: 8}
+  afa: {head_dim: 64}
 seeds: [0, 1, 2, 3, 4]
 weights_dir: resources/weights
 features:
@@ -30,8 +34,6 @@ train:
   action_std: 0.1
   val_fraction: 0.1
   multi_seed: true
-  tl_tokens: 8
-  ss_keypoints: 32
   device: auto
 evaluate:
   domains: [id, lighting, texture]

@@ -1,4 +1,5 @@
-"""Attention-analysis stage: metrics on frames, correlations against scipy, figures, frames from the env."""
+"""Attention-analysis stage: metrics on cached frame features, correlations against scipy, figures, frames
+from the env."""
 
 import json
 
@@ -8,20 +9,21 @@ import pandas as pd
 import pytest
 import scipy.stats as sps
 
-from afa.analysis import (
-    METRIC_COLUMNS,
-    NO_ATTENTION_NOTE,
-    attention_metrics,
-    correlations,
-    load_frames,
-)
+from afa.analysis import attention_metrics
 from afa.analysis_figures import plot_attention, plot_correlations
+from afa.analysis_masks import make_masks
+from afa.attention import NO_ATTENTION_NOTE
+from afa.correlations import CORRELATION_COLUMNS, correlations
+from afa.features import write_features
+from afa.io.frames import load_frames
+from afa.io.metrics import COLUMNS as METRIC_COLUMNS
 
 SIZE = 112  # 14 x 8: the 14 x 14 token grid of a /16 ViT tiles it exactly
+TASK = "button-press-wall-v3"
 DOMAINS = ["demo", "demo", "id", "lighting", "texture", "texture"]
 
 
-def write_frames(path, task="button-press-wall-v3", n=6):
+def write_frames(path, task=TASK, n=6):
     """A frames file in the documented layout, independent of make_analysis_frames."""
     rng = np.random.default_rng(0)
     masks = np.zeros((n, SIZE, SIZE), np.uint8)
@@ -49,8 +51,34 @@ def vit():
 
 
 @pytest.fixture(scope="module")
+def cnn():
+    from afa.pvr import create_pvr
+
+    return create_pvr("random_resnet50")
+
+
+@pytest.fixture(scope="module")
 def frames(tmp_path_factory):
-    return write_frames(tmp_path_factory.mktemp("frames") / "button-press-wall-v3.h5")
+    return write_frames(tmp_path_factory.mktemp("frames") / f"{TASK}.h5")
+
+
+@pytest.fixture(scope="module")
+def masks(frames, tmp_path_factory):
+    out = tmp_path_factory.mktemp("masks") / "simulator" / f"{TASK}.h5"
+    make_masks(frames, out, "simulator")
+    return out
+
+
+@pytest.fixture(scope="module")
+def vit_features(frames, vit, tmp_path_factory):
+    out = tmp_path_factory.mktemp("features") / vit.name / f"{TASK}.h5"
+    return write_features(vit, frames, out, batch_size=4, progress=False, source_rule="analysis_frames")
+
+
+@pytest.fixture(scope="module")
+def cnn_features(frames, cnn, tmp_path_factory):
+    out = tmp_path_factory.mktemp("features") / cnn.name / f"{TASK}.h5"
+    return write_features(cnn, frames, out, batch_size=4, progress=False, source_rule="analysis_frames")
 
 
 def _block_map(attn_tokens, grid=14, size=SIZE):
@@ -58,21 +86,45 @@ def _block_map(attn_tokens, grid=14, size=SIZE):
     return np.kron(attn_tokens.reshape(grid, grid), np.ones((k, k))) / (k * k)
 
 
-def test_pvr_cls_metrics_match_a_direct_computation(tmp_path, frames, vit):
+def _save(path, policy, pvr, seed):
+    from afa.policy import save_policy
+
+    save_policy(path, policy, {"pvr": pvr.name, "task": TASK, "seed": seed,
+                               "features_attrs": {"random_init": pvr.random_init, "weights_sha256": None}})  # fmt: skip
+    return path
+
+
+def test_simulator_masks_copy_the_frames_masks(frames, masks):
+    from afa.io.masks import load_masks
+
+    ms = load_masks(masks)
+    fr = load_frames(frames, fields=("masks",))
+    np.testing.assert_array_equal(ms.masks, fr["masks"])
+    assert ms.source == "simulator" and not ms.random_init and ms.attrs["task"] == TASK
+
+
+def test_global_pooling_cls_metrics_match_a_direct_computation(tmp_path, frames, masks, vit, vit_features):
     import torch
 
+    from afa.policy import Policy
+    from afa.pooling import create_pooling
+
+    torch.manual_seed(0)
+    pol = _save(tmp_path / "policy.pt", Policy(create_pooling("global", vit.embed_dim, vit.grid), hidden=(8,)), vit, 3)
     out = tmp_path / "m.csv"
-    attention_metrics(frames, vit, "pvr", None, out, seed=3)
+    attention_metrics(frames, vit_features, masks, "global", pol, out)
     df = pd.read_csv(out)
     assert list(df.columns) == list(METRIC_COLUMNS)
     assert set(df["domain"]) == {"demo", "id", "lighting", "texture", "ood", "all"}
     row = df.set_index("domain").loc["all"]
-    assert row["attention"] == "pvr_cls" and row["n_frames"] == len(DOMAINS) and row["seed"] == 3
+    assert row["attention"] == "pvr" and row["n_frames"] == len(DOMAINS) and row["seed"] == 3
     assert row["heads"] == 3  # ViT-Ti
+    assert row["mask_source"] == "simulator" and row["pooling"] == "global" and row["task"] == TASK
     # reference: attention straight from the PVR, block map by np.kron, mask sums by hand
     fr = load_frames(frames)
     with torch.inference_mode():
-        a = vit.encode(torch.from_numpy(fr["images"])).attention.float().numpy().mean(1)  # (N, L)
+        # the cache holds the attention in float16: the reference is rounded the same way
+        a = vit.encode(torch.from_numpy(fr["images"])).attention.half().float().numpy().mean(1)  # (N, L)
     fg = fr["masks"] > 0
     mass = [(_block_map(a[i]) * fg[i]).sum() / a[i].sum() for i in range(len(a))]
     p = a / a.sum(1, keepdims=True)
@@ -82,36 +134,46 @@ def test_pvr_cls_metrics_match_a_direct_computation(tmp_path, frames, vit):
     assert 0 <= row["jaccard"] <= 1
     ood = df.set_index("domain").loc["ood"]
     assert ood["n_frames"] == 3 and ood["mass"] == pytest.approx(np.mean(mass[3:]), rel=1e-4)
+    # without a policy the seed is unknown, the numbers are the same
+    attention_metrics(frames, vit_features, masks, "global", None, tmp_path / "m2.csv")
+    again = pd.read_csv(tmp_path / "m2.csv").set_index("domain").loc["all"]
+    assert again["seed"] == -1 and again["mass"] == pytest.approx(row["mass"], rel=1e-12)
 
 
-def test_cnn_raw_pvr_is_skipped_with_a_note(tmp_path, frames):
-    from afa.pvr import create_pvr
-
+def test_cnn_global_pooling_is_skipped_with_a_note(tmp_path, frames, masks, cnn_features):
     out = tmp_path / "cnn.csv"
-    attention_metrics(frames, create_pvr("random_resnet50"), "pvr", None, out)
+    attention_metrics(frames, cnn_features, masks, "global", None, out)
     df = pd.read_csv(out)
+    assert list(df.columns) == list(METRIC_COLUMNS)
     assert (df["note"] == NO_ATTENTION_NOTE).all()
     assert (df["attention"] == "none").all()
     assert df[["mass", "entropy", "jaccard"]].isna().all().all()  # never zeros
 
 
-def test_afa_query_attention_metrics(tmp_path, frames, vit):
+def test_pooling_without_attention_gives_empty_metrics(tmp_path, frames, masks, vit_features):
+    out = tmp_path / "ss.csv"
+    attention_metrics(frames, vit_features, masks, "ss", None, out)
+    df = pd.read_csv(out)
+    assert (df["attention"] == "none").all() and df["note"].str.contains("'ss'").all()
+    assert df[["mass", "entropy", "jaccard"]].isna().all().all()
+
+
+def test_afa_query_attention_metrics(tmp_path, frames, masks, vit, vit_features):
     import torch
 
-    from afa.policy import Policy, save_policy
+    from afa.policy import Policy
     from afa.pooling import create_pooling
 
     torch.manual_seed(0)
     pol = Policy(create_pooling("afa", vit.embed_dim, vit.grid), hidden=(16, 16, 16))
     with torch.no_grad():
         pol.pooling.query.normal_(0, 3.0)  # a peaked, non-uniform attention
-    path = tmp_path / "policy.pt"
-    save_policy(path, pol, {"pvr": "random_vit_t16", "task": "button-press-wall-v3", "seed": 7,
-                            "features_attrs": {"random_init": True, "weights_sha256": None}})
+    path = _save(tmp_path / "policy.pt", pol, vit, 7)
     out = tmp_path / "afa.csv"
-    attention_metrics(frames, vit, "afa", path, out)
+    frames_csv = tmp_path / "afa_frames.csv"
+    attention_metrics(frames, vit_features, masks, "afa", path, out, out_frames_csv=frames_csv)
     df = pd.read_csv(out).set_index("domain")
-    assert (df["attention"] == "afa_query").all() and (df["seed"] == 7).all()
+    assert (df["attention"] == "query").all() and (df["seed"] == 7).all()
     assert df.loc["all", "heads"] == pol.pooling.num_heads
     fr = load_frames(frames)
     with torch.inference_mode():
@@ -120,23 +182,56 @@ def test_afa_query_attention_metrics(tmp_path, frames, vit):
     per_head = (-(a * np.log(a)).sum(-1) / np.log(196)).mean(0)
     np.testing.assert_allclose(json.loads(df.loc["all", "entropy_per_head"]), per_head, atol=1e-4)
     m = a.mean(1)
-    ent = (-(m * np.log(m)).sum(-1) / np.log(196)).mean()
-    assert df.loc["all", "entropy"] == pytest.approx(ent, rel=1e-4)
+    ent = (-(m * np.log(m)).sum(-1) / np.log(196))
+    assert df.loc["all", "entropy"] == pytest.approx(ent.mean(), rel=1e-4)
+    fg = fr["masks"] > 0
+    mass = [(_block_map(m[i]) * fg[i]).sum() / m[i].sum() for i in range(len(m))]
+    assert df.loc["all", "mass"] == pytest.approx(np.mean(mass), rel=1e-4)
+    per = pd.read_csv(frames_csv)
+    assert len(per) == len(DOMAINS) and list(per["domain"]) == DOMAINS
+    np.testing.assert_allclose(per["entropy"], ent, rtol=1e-4)
     with pytest.raises(ValueError, match="policy"):
-        attention_metrics(frames, vit, "afa", None, tmp_path / "x.csv")
+        attention_metrics(frames, vit_features, masks, "afa", None, tmp_path / "x.csv")
+    assert not (tmp_path / "x.csv").exists()
+    with pytest.raises(ValueError, match="'afa' policy"):
+        attention_metrics(frames, vit_features, masks, "global", path, tmp_path / "y.csv")
+
+
+def test_policy_of_another_pvr_is_refused(tmp_path, frames, masks, cnn, vit_features):
+    import torch
+
+    from afa.policy import Policy
+    from afa.pooling import create_pooling
+
+    torch.manual_seed(0)
+    path = _save(tmp_path / "p.pt", Policy(create_pooling("global", cnn.embed_dim, cnn.grid), hidden=(8,)), cnn, 0)
+    with pytest.raises(ValueError):
+        attention_metrics(frames, vit_features, masks, "global", path, tmp_path / "m.csv")
+    assert not (tmp_path / "m.csv").exists()
+
+
+def test_features_of_other_frames_are_refused(tmp_path, masks, vit_features):
+    other = write_frames(tmp_path / "other.h5", n=4)
+    with pytest.raises(ValueError, match="frames"):
+        attention_metrics(other, vit_features, masks, "global", None, tmp_path / "m.csv")
 
 
 def _metric_rows(pvr, pooling, mass, entropy, jac, random_init=False, tasks=("t1", "t2")):
+    source = {"global": "pvr", "afa": "query"}[pooling]
     return [{"pvr": pvr, "label": pvr.upper(), "random_init": random_init, "pooling": pooling, "task": t,
-             "seed": 0, "domain": "demo", "n_frames": 4, "attention": "afa_query", "mass": mass,
+             "seed": 0, "domain": "demo", "n_frames": 4, "attention": source, "mass": mass,
              "entropy": entropy, "jaccard": jac, "note": ""} for t in tasks]
+
+
+def _write_metrics(path, rows):
+    pd.DataFrame(rows).reindex(columns=list(METRIC_COLUMNS)).to_csv(path, index=False)
 
 
 @pytest.fixture()
 def corr_inputs(tmp_path):
     rng = np.random.default_rng(5)
     pvrs = [f"p{i}" for i in range(6)]
-    succ = {(p, pool): float(v) for p in pvrs for pool, v in zip(("pvr", "afa"), rng.random(2))}
+    succ = {(p, pool): float(v) for p in pvrs for pool, v in zip(("global", "afa"), rng.random(2))}
     metric_rows, success_rows = [], []
     for (p, pool), s in succ.items():
         mass = 0.2 + 0.5 * s + 0.1 * rng.random()
@@ -148,18 +243,20 @@ def corr_inputs(tmp_path):
     metric_rows += _metric_rows("rnd", "afa", 0.99, 0.0, 0.9, random_init=True)
     success_rows.append({"pvr": "rnd", "label": "rnd", "random_init": True, "pooling": "afa", "domain": "ood",
                          "iqm": 0.0, "ci_low": 0, "ci_high": 0, "n_runs": 3, "n_tasks": 2})
-    pd.DataFrame(metric_rows).to_csv(tmp_path / "metrics.csv", index=False)
+    _write_metrics(tmp_path / "metrics.csv", metric_rows)
     pd.DataFrame(success_rows).to_csv(tmp_path / "success.csv", index=False)
     return tmp_path, succ, pd.DataFrame(metric_rows)
 
 
 def test_correlations_match_scipy(corr_inputs):
     d, succ, mrows = corr_inputs
-    df = correlations([d / "metrics.csv"], d / "success.csv", d / "c.csv", d / "c.md", reps=200, seed=0,
+    df = correlations([d / "metrics.csv"], d / "success.csv", d / "c.csv", d / "c.md", bootstrap_reps=200, seed=0,
                       metric_domains=("demo",))
+    assert list(pd.read_csv(d / "c.csv").columns) == list(CORRELATION_COLUMNS)
     assert (d / "c.md").read_text().count("|") > 20
+    assert "rnd" not in ";".join(df["pvrs"].astype(str))
     real = mrows[~mrows["random_init"]].groupby(["pvr", "pooling"])[["mass", "entropy", "jaccard"]].mean()
-    for group, pools in (("pvr", ["pvr"]), ("afa", ["afa"]), ("pooled", ["pvr", "afa"])):
+    for group, pools in (("pvr", ["global"]), ("afa", ["afa"]), ("pooled", ["global", "afa"])):
         sub = real[real.index.get_level_values(1).isin(pools)]
         y = np.array([succ[k] for k in sub.index])
         for metric in ("mass", "entropy", "jaccard"):
@@ -171,55 +268,97 @@ def test_correlations_match_scipy(corr_inputs):
                 assert r["p"] == pytest.approx(ref.pvalue, rel=1e-6)
                 assert r["lo"] <= r["rho"] <= r["hi"]
     # reproducible with the same seed
-    again = correlations([d / "metrics.csv"], d / "success.csv", d / "c2.csv", d / "c2.md", reps=200, seed=0,
-                         metric_domains=("demo",))
+    again = correlations([d / "metrics.csv"], d / "success.csv", d / "c2.csv", d / "c2.md", bootstrap_reps=200,
+                         seed=0, metric_domains=("demo",))
     np.testing.assert_array_equal(again["lo"].to_numpy(), df["lo"].to_numpy())
 
 
+def test_correlation_points_average_over_tasks(corr_inputs):
+    from afa.correlations import correlation_points
+
+    d, succ, mrows = corr_inputs
+    pts = correlation_points([d / "metrics.csv"], d / "success.csv", "demo", "ood").set_index(["pvr", "pooling"])
+    assert len(pts) == len(succ) + 1  # the control is a point; correlations() drops it
+    assert pts.loc[("rnd", "afa"), "random_init"] and not pts.loc[("p0", "global"), "random_init"]
+    assert (pts["n_runs"] == 2).all()
+    assert pts.loc[("p1", "afa"), "success"] == pytest.approx(succ[("p1", "afa")])
+    assert pts.loc[("p1", "afa"), "source"] == "query" and pts.loc[("p1", "global"), "source"] == "pvr"
+
+
+def test_metric_table_with_missing_columns_is_refused(tmp_path):
+    from afa.io.common import ArtifactError
+
+    pd.DataFrame(_metric_rows("a", "global", 0.3, 0.9, 0.1)).to_csv(tmp_path / "m.csv", index=False)
+    with pytest.raises(ArtifactError, match="missing columns"):
+        correlations([tmp_path / "m.csv"], tmp_path / "s.csv", tmp_path / "c.csv", tmp_path / "c.md")
+
+
 def test_fewer_than_three_pvrs_give_nan_with_a_note_and_a_figure(tmp_path):
-    rows = _metric_rows("a", "pvr", 0.3, 0.9, 0.1) + _metric_rows("a", "afa", 0.6, 0.5, 0.3)
-    rows += _metric_rows("b", "pvr", 0.2, 0.95, 0.1) + _metric_rows("b", "afa", 0.7, 0.4, 0.4)
-    pd.DataFrame(rows).to_csv(tmp_path / "m.csv", index=False)
+    rows = _metric_rows("a", "global", 0.3, 0.9, 0.1) + _metric_rows("a", "afa", 0.6, 0.5, 0.3)
+    rows += _metric_rows("b", "global", 0.2, 0.95, 0.1) + _metric_rows("b", "afa", 0.7, 0.4, 0.4)
+    _write_metrics(tmp_path / "m.csv", rows)
     pd.DataFrame([{"pvr": p, "label": p, "random_init": False, "pooling": pool, "domain": "ood", "iqm": s,
                    "ci_low": 0, "ci_high": 1, "n_runs": 1, "n_tasks": 2}
-                  for p, pool, s in (("a", "pvr", .1), ("a", "afa", .4), ("b", "pvr", .2), ("b", "afa", .5))]
+                  for p, pool, s in (("a", "global", .1), ("a", "afa", .4), ("b", "global", .2), ("b", "afa", .5))]
                  ).to_csv(tmp_path / "s.csv", index=False)
-    df = correlations([tmp_path / "m.csv"], tmp_path / "s.csv", tmp_path / "c.csv", tmp_path / "c.md", reps=50)
+    df = correlations([tmp_path / "m.csv"], tmp_path / "s.csv", tmp_path / "c.csv", tmp_path / "c.md",
+                      bootstrap_reps=50)
     demo = df[df.metric_domain == "demo"]
+    assert len(demo)
     assert demo[demo.group != "pooled"]["rho"].isna().all()
     assert demo[demo.group != "pooled"]["note"].str.contains("< 3").all()
     assert demo[demo.group == "pooled"]["n"].eq(4).all()  # 4 points pooled: defined
+    assert demo[demo.group == "pooled"]["rho"].notna().all()
     plot_correlations(tmp_path / "c.csv", [tmp_path / "m.csv"], tmp_path / "s.csv", tmp_path / "fig.pdf")
     assert (tmp_path / "fig.pdf").read_bytes()[:4] == b"%PDF"
 
 
 def test_plot_correlations_paper_grid(corr_inputs):
     d, _, _ = corr_inputs
-    correlations([d / "metrics.csv"], d / "success.csv", d / "c.csv", d / "c.md", reps=50)
+    correlations([d / "metrics.csv"], d / "success.csv", d / "c.csv", d / "c.md", bootstrap_reps=50)
     plot_correlations(d / "c.csv", [d / "metrics.csv"], d / "success.csv", d / "fig.pdf")
     assert (d / "fig.pdf").stat().st_size > 5000
 
 
-def test_plot_attention_vit_and_cnn(tmp_path, frames, vit):
-    from afa.pvr import create_pvr
+def test_plot_correlations_needs_the_correlation_table(corr_inputs):
+    d, _, _ = corr_inputs
+    with pytest.raises(FileNotFoundError):
+        plot_correlations(d / "nope.csv", [d / "metrics.csv"], d / "success.csv", d / "fig.pdf")
+    assert not (d / "fig.pdf").exists()
 
+
+def test_plot_attention_vit_and_cnn(tmp_path, frames, vit, vit_features, cnn_features):
+    import torch
+
+    from afa.policy import Policy
+    from afa.pooling import create_pooling
+
+    torch.manual_seed(0)
+    pol = _save(tmp_path / "afa.pt", Policy(create_pooling("afa", vit.embed_dim, vit.grid), hidden=(8,)), vit, 0)
     out = tmp_path / "att.pdf"
-    plot_attention([frames], [], [vit, create_pvr("random_resnet50")], out, domains=("id", "texture"))
+    plot_attention([frames], [vit_features, cnn_features], [pol], out, domains=("id", "texture"))
     assert out.read_bytes()[:4] == b"%PDF"
+    # no policies: the AFA rows say so, the figure is still drawn
+    out2 = tmp_path / "att2.pdf"
+    plot_attention([frames], [vit_features, cnn_features], [], out2, domains=("id", "texture"))
+    assert out2.read_bytes()[:4] == b"%PDF"
+    with pytest.raises(ValueError, match="no frames"):
+        plot_attention([frames], [vit_features], [], tmp_path / "x.pdf", task="drawer-open-v3")
 
 
 def test_make_analysis_frames_from_the_simulator(tmp_path):
-    from afa.analysis import make_analysis_frames
     from afa.envs import EnvConfig
+    from afa.frames import make_analysis_frames
 
     out = tmp_path / "f.h5"
     make_analysis_frames(EnvConfig("button-press-wall-v3", image_size=64, shadows=False), ["id", "lighting"], 2,
-                         out, rollouts_per_domain=1, max_steps=12)
+                         out, n_rollouts=1, max_steps=12)
     fr = load_frames(out)
     assert fr["images"].shape == (6, 64, 64, 3) and fr["masks"].shape == (6, 64, 64)
     assert list(fr["domain"]) == ["demo"] * 2 + ["id"] * 2 + ["lighting"] * 2
     assert list(fr["split"][:2]) == ["train", "train"] and list(fr["step"][:2]) == [0, 11]
     assert json.loads(fr["scene"][-1]) != {} and json.loads(fr["scene"][0]) == {}
+    assert fr["attrs"]["n_rollouts"] == 1 and fr["attrs"]["task"] == "button-press-wall-v3"
     # the projected object of interest lands on the object's mask (or right next to it)
     for m, (x, y) in zip(fr["masks"], fr["object_px"]):
         ys, xs = np.nonzero(m == 2)

@@ -105,3 +105,56 @@ def test_jaccard_known_case():
     assert jaccard(a, a) == 1.0
     assert jaccard(a, ~a) == 0.0
     assert np.isnan(jaccard(np.zeros((2, 2)), np.zeros((2, 2))))
+
+
+def _feature_set(n=5, grid=(4, 4), c=32, attention=True, seed=0):
+    from afa.io.features import FeatureSet
+
+    rng = np.random.default_rng(seed)
+    L = grid[0] * grid[1]
+    attn = rng.dirichlet(np.ones(L), size=(n, 2)).astype(np.float16) if attention else None
+    return FeatureSet(global_feat=rng.normal(size=(n, c)).astype(np.float32),
+                      tokens=rng.normal(size=(n, L, c)).astype(np.float16), attention=attn,
+                      episode=np.zeros(n, np.int32), step=np.arange(n, dtype=np.int32),
+                      attrs={"pvr": "x", "grid": grid, "random_init": True})  # fmt: skip
+
+
+def test_frame_attention_pvr_source_is_the_cached_cls_attention():
+    from afa.attention import frame_attention
+
+    fs = _feature_set()
+    out = frame_attention(fs, "pvr", None, np.zeros((5, 4), np.float32))
+    assert out.dtype == np.float32 and out.shape == (5, 2, 16)
+    np.testing.assert_array_equal(out, fs.attention.astype(np.float32))
+    # a CNN has no cached attention; "none" never has any
+    assert frame_attention(_feature_set(attention=False), "pvr", None, np.zeros((5, 4))) is None
+    assert frame_attention(fs, "none", None, np.zeros((5, 4))) is None
+
+
+def test_frame_attention_query_source_is_the_policy_query_on_the_cached_tokens():
+    torch = pytest.importorskip("torch")
+    from afa.attention import frame_attention
+    from afa.policy import Policy
+    from afa.pooling import create_pooling
+
+    fs = _feature_set(n=7)
+    torch.manual_seed(0)
+    pol = Policy(create_pooling("afa", 32, (4, 4)), hidden=(8,)).eval()
+    with torch.no_grad():
+        pol.pooling.query.normal_(0, 3.0)
+    proprio = np.random.default_rng(1).normal(size=(7, 4)).astype(np.float32)
+    out = frame_attention(fs, "query", pol, proprio, batch_size=3)  # batches of 3, 3 and 1
+    with torch.inference_mode():
+        ref = pol.pooling.attention(torch.from_numpy(fs.tokens).float()).numpy()
+    assert out.shape == ref.shape == (7, pol.pooling.num_heads, 16)
+    np.testing.assert_allclose(out, ref, rtol=1e-5, atol=1e-7)
+    np.testing.assert_allclose(out.sum(-1), 1.0, atol=1e-5)
+    assert np.ptp(out) > 0.05  # not a uniform map: the test would not see a wrong query
+    with pytest.raises(ValueError, match="policy"):
+        frame_attention(fs, "query", None, proprio)
+
+
+def test_no_attention_note_names_the_cnn_case():
+    from afa.attention import NO_ATTENTION_NOTE
+
+    assert "no attention" in NO_ATTENTION_NOTE and "CNN" in NO_ATTENTION_NOTE

@@ -38,7 +38,8 @@ def test_every_key_has_default_and_description(schema):
     for key, sub in keys:
         assert "default" in sub, f"{key} has no default"
         assert sub.get("description"), f"{key} has no description"
-        if sub.get("type") == "object":
+        if sub.get("type") == "object" and not key.startswith("pooling_params"):
+            # a pooling's entry holds its constructor's arguments: checked against the constructor instead
             assert sub.get("additionalProperties") is False, f"{key} accepts unknown keys"
 
 
@@ -51,7 +52,7 @@ def test_shipped_configs_validate(name):
 def test_paper_grid_is_the_paper(schema):
     cfg = load_config(ROOT / "config" / "paper.yaml", SCHEMA_PATH)
     assert len(cfg["tasks"]) == 10 and len(cfg["pvrs"]) == 15 and len(cfg["seeds"]) == 5
-    assert cfg["poolings"] == ["pvr", "ss", "tl", "afa"]
+    assert cfg["poolings"] == ["global", "ss", "tl", "afa"]
     assert cfg["demos"] == {"n_episodes": 25, "max_steps": 175, "max_tries_factor": 3}
     assert cfg["train"]["steps"] == 80_000
 
@@ -106,4 +107,107 @@ def test_schema_enums_match_the_registries(schema):
     assert set(props["tasks"]["items"]["enum"]) == set(TASKS)
     assert set(props["camera"]["enum"]) == set(CAMERAS)
     assert set(props["pvrs"]["items"]["enum"]) == set(list_pvrs())
-    assert set(props["poolings"]["items"]["enum"]) == set(list_poolings())
+    # poolings are checked against the registry at start-up (a new pooling needs no schema edit)
+    assert "enum" not in props["poolings"]["items"] and set(props["poolings"]["default"]) <= set(list_poolings())
+
+
+# -- typed configs: the schema is the one source of bounds -----------------------------------------------
+STAGES = {"demos": "DemoConfig", "train": "TrainConfig", "evaluate": "EvalConfig", "analysis": "AnalysisConfig",
+          "report": "ReportConfig"}
+
+
+@pytest.mark.parametrize("section", sorted(STAGES))
+def test_stage_config_fields_are_the_schema_keys(schema, section):
+    import dataclasses
+
+    import afa.config as C
+
+    cls = getattr(C, STAGES[section])
+    fields = {f.name for f in dataclasses.fields(cls)}
+    assert fields == set(schema["properties"][section]["properties"]), section
+    # the dataclass defaults are the schema defaults
+    built = cls()
+    for name, sub in schema["properties"][section]["properties"].items():
+        got = getattr(built, name)
+        assert (list(got) if isinstance(got, tuple) else got) == sub["default"], f"{section}.{name}"
+
+
+def _bounds(schema):
+    """(section, key, a value just outside each numeric bound) for every bounded integer/number key."""
+    for section in STAGES:
+        for key, sub in schema["properties"][section]["properties"].items():
+            for bound, delta in (("minimum", -1), ("maximum", 1), ("exclusiveMinimum", 0), ("exclusiveMaximum", 0)):
+                if bound in sub and sub.get("type") in ("integer", "number", ["integer", "null"]):
+                    yield section, key, sub[bound] + delta, None if "exclusive" in bound else sub[bound]
+
+
+@pytest.mark.parametrize("section,key,outside,inside", list(_bounds(__import__("afa.config").config.schema())))
+def test_every_schema_bound_is_the_dataclass_bound(section, key, outside, inside):
+    import afa.config as C
+
+    cls = getattr(C, STAGES[section])
+    other = {"warmup_steps": 0} if section == "train" and key != "warmup_steps" else {}
+    with pytest.raises(ValueError, match=rf"{cls.__name__}\.{key}"):
+        cls(**{key: outside}, **other)
+    if inside is not None:
+        cls(**{key: inside}, **other)  # the bound itself is accepted
+
+
+def test_env_image_size_bounds_are_the_schema_bounds(schema):
+    from afa.envs import EnvConfig
+
+    sub = schema["properties"]["image_size"]
+    EnvConfig("drawer-open-v3", image_size=sub["minimum"])
+    EnvConfig("drawer-open-v3", image_size=sub["maximum"])
+    for bad in (sub["minimum"] - 1, sub["maximum"] + 1):
+        with pytest.raises(ValueError, match="image_size"):
+            EnvConfig("drawer-open-v3", image_size=bad)
+
+
+def test_float_where_an_integer_belongs_is_refused(schema, default_config):
+    default_config["demos"]["n_episodes"] = 2.0
+    with pytest.raises(ConfigError, match=r"'demos\.n_episodes'.*integer"):
+        validate_config(default_config, schema)
+
+
+def test_command_line_strings_are_parsed_as_yaml(schema, default_config):
+    # what `snakemake --config 'evaluate={n_rollouts: 2}' seeds=[0,1,2]` hands over
+    default_config["evaluate"] = "{n_rollouts: 2}"
+    default_config["seeds"] = "[0,1,2]"
+    cfg = validate_config(default_config, schema)
+    assert cfg["evaluate"]["n_rollouts"] == 2 and cfg["evaluate"]["max_steps"] == 175 and cfg["seeds"] == [0, 1, 2]
+
+
+def test_cross_field_checks_fail_at_start_up(schema, default_config):
+    from afa.config import build_configs
+
+    cfg = validate_config(default_config, schema)
+    cfg["train"] = dict(cfg["train"], steps=10, warmup_steps=50)
+    with pytest.raises(ConfigError, match="warmup_steps: 50 is more than steps"):
+        build_configs(cfg)
+    cfg = validate_config(default_config, schema)
+    cfg["demos"] = dict(cfg["demos"], n_episodes=1, max_steps=10)
+    with pytest.raises(ConfigError, match="train.batch_size"):
+        build_configs(cfg)
+
+
+def test_old_pooling_name_is_accepted_with_a_deprecation(schema, default_config):
+    default_config["poolings"] = ["pvr", "afa"]
+    with pytest.warns(DeprecationWarning, match="'global'"):
+        cfg = validate_config(default_config, schema)
+    assert cfg["poolings"] == ["global", "afa"]
+
+
+def test_yaml_syntax_error_names_file_and_line(tmp_path):
+    bad = tmp_path / "bad.yaml"
+    bad.write_text("tasks: [drawer-open-v3\nseeds: [0]\n")
+    with pytest.raises(ConfigError, match=r"bad\.yaml:\d+:\d+: not valid YAML"):
+        load_config(bad, SCHEMA_PATH)
+
+
+def test_pooling_params_are_the_constructor_arguments():
+    from afa.pooling import check_params
+
+    check_params("tl", {"num_tokens": 8})
+    with pytest.raises(ValueError, match=r"pooling_params.tl: unknown argument\(s\) \['tokens'\].*num_tokens"):
+        check_params("tl", {"tokens": 8})

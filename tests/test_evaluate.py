@@ -10,9 +10,11 @@ import pandas as pd
 import pytest
 import torch
 
+from afa.config import EvalConfig
 from afa.envs import EnvConfig, VisuomotorEnv
 from afa.envs.perturb import sample_scene
-from afa.evaluate import ROLLOUT_COLUMNS, EvalConfig, evaluate_policy, run_rollouts
+from afa.evaluate import evaluate_policy, run_rollouts
+from afa.io.rollouts import COLUMNS as ROLLOUT_COLUMNS
 from afa.policy import Policy, save_policy
 from afa.pooling import create_pooling
 from afa.pvr import create_pvr
@@ -49,7 +51,8 @@ def _config(pvr, pooling: str, seed: int, pvr_name: str | None = None) -> dict:
         "task": TASK,
         "seed": seed,
         "features_attrs": {"pvr": pvr_name or pvr.name, "random_init": pvr.random_init,
-                           "weights_sha256": pvr.weights_sha256, "embed_dim": pvr.embed_dim},
+                           "weights_sha256": pvr.weights_sha256, "embed_dim": pvr.embed_dim,
+                           "camera": ENV.camera, "image_size": ENV.image_size},
     }  # fmt: skip
 
 
@@ -70,9 +73,9 @@ def test_eval_config_validation():
 def test_evaluate_policy_outputs(pvr, tmp_path):
     path = tmp_path / "policy.pt"
     save_policy(path, _policy(pvr, "afa"), _config(pvr, "afa", seed=3))
-    cfg = EvalConfig(n_rollouts=1, max_steps=6, n_envs=2)
+    cfg = EvalConfig(n_rollouts=1, max_steps=6, n_envs=2, device="cpu")
     out_csv, out_png = tmp_path / "rollouts.csv", tmp_path / "frames.png"
-    evaluate_policy(path, PVR, ENV, cfg, out_csv, out_png, progress=False)
+    evaluate_policy(path, pvr, ENV, cfg, out_csv, out_png, progress=False)
     df = pd.read_csv(out_csv, keep_default_na=False)
     assert list(df.columns) == list(ROLLOUT_COLUMNS)
     assert list(df.domain) == ["id", "lighting", "texture"]
@@ -106,7 +109,7 @@ def test_deterministic_and_independent_of_n_envs(pvr):
 def test_same_scenes_for_every_policy(pvr):
     cfg = EvalConfig(n_rollouts=1, max_steps=1, n_envs=3)
     a = run_rollouts(_policy(pvr, "afa"), pvr, ENV, cfg, seed=0, progress=False)
-    b = run_rollouts(_policy(pvr, "pvr", seed=1), pvr, ENV, cfg, seed=1, progress=False)
+    b = run_rollouts(_policy(pvr, "global", seed=1), pvr, ENV, cfg, seed=1, progress=False)
     for ra, rb in zip(a, b):
         assert ra.scene == rb.scene
         np.testing.assert_array_equal(ra.frames[0][1], rb.frames[0][1])  # first frame: same layout and scene
@@ -116,10 +119,10 @@ def test_same_scenes_for_every_policy(pvr):
 def test_mismatched_policy_is_refused(pvr, tmp_path):
     path = tmp_path / "policy.pt"
     save_policy(path, _policy(pvr, "afa"), _config(pvr, "afa", seed=0, pvr_name="efficientnet_lite0"))
-    with pytest.raises(ValueError, match=r"snakemake results/policies/random_vit_t16/afa/button-press-wall-v3/seed0"):
-        evaluate_policy(path, PVR, ENV, EvalConfig(n_rollouts=1, max_steps=2), tmp_path / "r.csv", tmp_path / "f.png")
-    with pytest.raises(FileNotFoundError, match="rule train"):
-        evaluate_policy(tmp_path / "nope.pt", PVR, ENV, EvalConfig(), tmp_path / "r.csv", tmp_path / "f.png")
+    with pytest.raises(ValueError, match=rf"rule `train`.*--force {path}"):
+        evaluate_policy(path, pvr, ENV, EvalConfig(n_rollouts=1, max_steps=2), tmp_path / "r.csv", tmp_path / "f.png")
+    with pytest.raises(FileNotFoundError, match="rule `train`"):
+        evaluate_policy(tmp_path / "nope.pt", pvr, ENV, EvalConfig(), tmp_path / "r.csv", tmp_path / "f.png")
     assert not (tmp_path / "r.csv").exists()
 
 
@@ -137,7 +140,7 @@ def test_simulator_faults_are_recorded_and_bounded(pvr, tmp_path):
     save_policy(path, _policy(pvr, "ss"), _config(pvr, "ss", seed=1))
     out_csv = tmp_path / "rollouts.csv"
     cfg = EvalConfig(domains=("id",), n_rollouts=4, max_steps=4, n_envs=2, max_failed_fraction=0.5)
-    evaluate_policy(path, PVR, ENV, cfg, out_csv, tmp_path / "f.png", progress=False, env_factory=_FaultyEnv)
+    evaluate_policy(path, pvr, ENV, cfg, out_csv, tmp_path / "f.png", progress=False, env_factory=_FaultyEnv)
     df = pd.read_csv(out_csv, keep_default_na=False)
     assert list(df.success) == [0, 0, 0, 0]
     assert list(df.steps) == [4, 2, 4, 2]
@@ -145,18 +148,19 @@ def test_simulator_faults_are_recorded_and_bounded(pvr, tmp_path):
     out_csv.unlink()
     strict = EvalConfig(domains=("id",), n_rollouts=4, max_steps=4, n_envs=2, max_failed_fraction=0.25)
     with pytest.raises(RuntimeError, match="2 of 4 rollouts raised"):
-        evaluate_policy(path, PVR, ENV, strict, out_csv, tmp_path / "f.png", progress=False, env_factory=_FaultyEnv)
+        evaluate_policy(path, pvr, ENV, strict, out_csv, tmp_path / "f.png", progress=False, env_factory=_FaultyEnv)
     assert not out_csv.exists()
 
 
 def test_policy_from_other_image_size_is_refused(pvr, tmp_path):
-    import h5py
-
-    demos = tmp_path / "demos.h5"
-    with h5py.File(demos, "w") as f:
-        f.attrs["camera"] = "corner"
-        f.attrs["image_size"] = 224
+    # the camera and image size come from the feature cache recorded in the checkpoint (no demos file needed)
+    cfg = _config(pvr, "global", seed=2)
+    cfg["features_attrs"]["image_size"] = 224
     path = tmp_path / "policy.pt"
-    save_policy(path, _policy(pvr, "pvr"), {**_config(pvr, "pvr", seed=2), "demos_path": str(demos)})
+    save_policy(path, _policy(pvr, "global"), cfg)
     with pytest.raises(ValueError, match="image_size=224.*uses 64"):
-        evaluate_policy(path, PVR, ENV, EvalConfig(n_rollouts=1, max_steps=2), tmp_path / "r.csv", tmp_path / "f.png")
+        evaluate_policy(path, pvr, ENV, EvalConfig(n_rollouts=1, max_steps=2), tmp_path / "r.csv", tmp_path / "f.png")
+    cfg["features_attrs"].pop("image_size")  # a checkpoint that does not say: refused, never silently skipped
+    save_policy(path, _policy(pvr, "global"), cfg)
+    with pytest.raises(ValueError, match="did not record the image_size"):
+        evaluate_policy(path, pvr, ENV, EvalConfig(n_rollouts=1, max_steps=2), tmp_path / "r.csv", tmp_path / "f.png")

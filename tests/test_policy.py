@@ -25,7 +25,7 @@ def _policy(name: str, **kw) -> Policy:
 
 
 def test_mlp_is_four_linear_layers_with_relu_and_tanh_output():
-    p = _policy("pvr")
+    p = _policy("global")
     linears = [m for m in p.mlp if isinstance(m, torch.nn.Linear)]
     assert len(linears) == 4 and sum(isinstance(m, torch.nn.ReLU) for m in p.mlp) == 3
     assert linears[0].in_features == C + 4 and linears[-1].out_features == 4
@@ -36,7 +36,7 @@ def test_mlp_is_four_linear_layers_with_relu_and_tanh_output():
 
 
 def test_proprio_is_normalised_with_stored_stats():
-    p = _policy("pvr")
+    p = _policy("global")
     tok, glob, prop = _inputs()
     p.set_proprio_stats(torch.tensor([1.0, 2.0, 3.0, 4.0]), torch.tensor([2.0, 2.0, 2.0, 0.0]))
     assert p.proprio_std[3] == pytest.approx(1e-6)
@@ -71,7 +71,7 @@ def test_forward_returns_pooling_attention():
     mean, attn = _policy("afa")(tok, glob, prop, return_attention=True)
     assert attn.shape == (5, C // 8, L) and mean.shape == (5, 4)
     torch.testing.assert_close(attn.sum(-1), torch.ones(5, C // 8))
-    for name in ("pvr", "ss", "tl"):
+    for name in ("global", "ss", "tl"):
         assert _policy(name)(tok, glob, prop, return_attention=True)[1] is None
 
 
@@ -97,7 +97,7 @@ def test_save_load_round_trip(tmp_path, name):
 
 def test_save_refuses_non_plain_config(tmp_path):
     with pytest.raises(TypeError, match="plain"):
-        save_policy(tmp_path / "p.pt", _policy("pvr"), {"pvr": object()})
+        save_policy(tmp_path / "p.pt", _policy("global"), {"pvr": object()})
     assert not list(tmp_path.iterdir())
 
 

@@ -11,16 +11,17 @@ import pandas as pd
 import pytest
 
 from afa import report, stats
-from afa.evaluate import ROLLOUT_COLUMNS
+from afa.io import display_label
+from afa.io.rollouts import COLUMNS as ROLLOUT_COLUMNS
 
 TASKS = ["button-press-wall-v3", "drawer-open-v3", "box-close-v3"]
 SEEDS = [0, 1, 2]
-POOLINGS = ["pvr", "ss", "tl", "afa"]
+POOLINGS = ["global", "ss", "tl", "afa"]
 N_ROLL = 4
 
 
 def _success_prob(pvr: str, pooling: str, task: str, domain: str) -> float:
-    base = {"pvr": 0.5, "tl": 0.3, "ss": 0.6, "afa": 0.7}[pooling] - (0.3 if pvr == "random_vit_t16" else 0.0)
+    base = {"global": 0.5, "tl": 0.3, "ss": 0.6, "afa": 0.7}[pooling] - (0.3 if pvr == "random_vit_t16" else 0.0)
     drop = {"id": 0.0, "lighting": 0.25, "texture": 0.15}[domain] * (0.4 if pooling == "afa" else 1.0)
     return float(np.clip(base - drop + 0.05 * TASKS.index(task), 0.0, 1.0))
 
@@ -55,7 +56,7 @@ def rollout_csvs(tmp_path_factory):
 def tables(rollout_csvs, tmp_path_factory):
     out = tmp_path_factory.mktemp("reports")
     table = report.aggregate(
-        rollout_csvs, out / "t.csv", out / "t.md", out / "pt.csv", out / "pt.md", reps=2000, seed=0
+        rollout_csvs, out / "t.csv", out / "t.md", out / "pt.csv", out / "pt.md", bootstrap_reps=2000, seed=0
     )
     return out, table
 
@@ -113,7 +114,7 @@ def test_intervals_match_rliable(tables, rollout_csvs):
 def test_aggregate_reproducible(rollout_csvs, tables, tmp_path):
     out, _ = tables
     again = report.aggregate(
-        rollout_csvs, tmp_path / "t.csv", tmp_path / "t.md", tmp_path / "pt.csv", tmp_path / "pt.md", reps=2000, seed=0
+        rollout_csvs, tmp_path / "t.csv", tmp_path / "t.md", tmp_path / "pt.csv", tmp_path / "pt.md", bootstrap_reps=2000, seed=0
     )
     assert (tmp_path / "t.csv").read_text() == (out / "t.csv").read_text()
     assert (tmp_path / "pt.csv").read_text() == (out / "pt.csv").read_text()
@@ -135,7 +136,7 @@ def test_per_task_and_markdown(tables, rollout_csvs):
 
 def test_missing_run_is_refused(rollout_csvs, tmp_path):
     with pytest.raises(ValueError, match="missing"):
-        report.aggregate(rollout_csvs[1:], *(tmp_path / n for n in ("a.csv", "a.md", "b.csv", "b.md")), reps=10)
+        report.aggregate(rollout_csvs[1:], *(tmp_path / n for n in ("a.csv", "a.md", "b.csv", "b.md")), bootstrap_reps=10)
     with pytest.raises(ValueError, match="duplicated"):
         report.aggregate(rollout_csvs + rollout_csvs[:1], *(tmp_path / n for n in ("a.csv", "a.md", "b.csv", "b.md")))
 
@@ -169,5 +170,17 @@ def test_write_pvr_table(tmp_path):
 
 def test_labels_marked_once():
     assert report.pvr_label("random_vit_t16").count("random init") == 1
-    assert report._display_label(report.pvr_label("random_vit_t16"), True).count("random init") == 1
-    assert report._display_label("DINO ViT-B/16", True) == "DINO ViT-B/16 (random init)"
+    assert display_label(report.pvr_label("random_vit_t16"), True).count("random init") == 1
+    assert display_label("DINO ViT-B/16", True) == "DINO ViT-B/16 (random init)"
+    assert display_label("DINO ViT-B/16", False) == "DINO ViT-B/16"
+
+
+def test_pooling_labels_and_paper_order(tables):
+    assert [report.pooling_label(p) for p in ("global", "tl", "ss", "afa")] == ["PVR", "PVR+TL", "PVR+SS", "PVR+AFA"]
+    _, table = tables
+    # the table lists each PVR's policies in the paper's order, whatever the order of the inputs
+    order = list(dict.fromkeys(table[table.pvr == "efficientnet_lite0"].pooling))
+    assert order == ["global", "tl", "ss", "afa"]
+    md = (tables[0] / "t.md").read_text()
+    rows = [ln for ln in md.splitlines() if ln.startswith("| EfficientNet")]
+    assert [ln.split(" | ")[1] for ln in rows] == ["PVR", "PVR+TL", "PVR+SS", "PVR+AFA"]

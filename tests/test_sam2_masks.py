@@ -1,8 +1,13 @@
-"""SAM2 prompts from simulator masks, and the SAM2 plumbing with random weights."""
+"""SAM2 prompts from simulator masks, the SAM2 plumbing with random weights, and the SAM2-vs-simulator IoU
+table of the masks stage."""
 
+import h5py
 import numpy as np
+import pandas as pd
 import pytest
 
+from afa.analysis_masks import make_masks, sam2_iou
+from afa.io.masks import load_masks, write_masks
 from afa.sam2_masks import SAM2_CHECKPOINT, Sam2Segmenter, mask_iou, prompts_from_sim_mask
 
 
@@ -76,3 +81,58 @@ def test_random_init_sam2_gives_label_masks_of_the_image_shape():
     out = seg.segment(img[None], [prompts_from_sim_mask(m)])
     assert out.shape == (1, 64, 64) and out.dtype == np.uint8
     assert set(np.unique(out)) <= {0, 1, 2}
+
+
+def _frames_file(path, sim_masks, task="drawer-open-v3"):
+    """A frames file with just what the masks stage reads (images, masks, attributes)."""
+    n, h, w = sim_masks.shape
+    with h5py.File(path, "w") as f:
+        f["images"] = np.zeros((n, h, w, 3), np.uint8)
+        f["masks"] = sim_masks
+        f.attrs.update(task=task, camera="corner", image_size=h)
+    return path
+
+
+def test_sam2_iou_table_against_hand_computation(tmp_path):
+    ref = np.zeros((2, 4, 4), np.uint8)
+    ref[:, 0, :2] = 1  # robot: 2 px
+    ref[:, 3, 3] = 2
+    pred = ref.copy()
+    pred[0, 0, 2] = 1  # frame 0: robot 2 of 3 -> 2/3; frame 1 exact -> 1
+    pred[1, 3, 3] = 0  # frame 1: object missed -> 0; frame 0 exact -> 1
+    frames = _frames_file(tmp_path / "frames.h5", ref)
+    with h5py.File(frames) as f:
+        attrs = dict(f.attrs)
+    masks = tmp_path / "masks" / "sam2" / "drawer-open-v3.h5"
+    write_masks(masks, pred, "sam2", attrs, sam2="SAM2.1 Hiera-T (test)", random_init=True)
+    df = sam2_iou([frames], [masks], tmp_path / "iou.csv").set_index("label")
+    assert list(pd.read_csv(tmp_path / "iou.csv").columns) == ["task", "label", "n_frames", "iou", "iou_sd", "sam2", "note"]
+    assert df.loc["robot", "iou"] == pytest.approx((2 / 3 + 1) / 2)
+    assert df.loc["object", "iou"] == pytest.approx((1 + 0) / 2)
+    assert df.loc["foreground", "iou"] == pytest.approx((3 / 4 + 2 / 3) / 2)
+    assert df.loc["robot", "iou_sd"] == pytest.approx(np.std([2 / 3, 1]))
+    assert (df["n_frames"] == 2).all() and (df["task"] == "drawer-open-v3").all()
+    assert (df["sam2"] == "SAM2.1 Hiera-T (test)").all() and df["note"].str.contains("random weights").all()
+
+
+def test_sam2_iou_refuses_simulator_masks(tmp_path):
+    ref = np.zeros((1, 8, 8), np.uint8)
+    ref[0, 2:4, 2:4] = 1
+    frames = _frames_file(tmp_path / "frames.h5", ref)
+    sim = tmp_path / "sim.h5"
+    make_masks(frames, sim, "simulator")
+    ms = load_masks(sim)
+    assert ms.source == "simulator" and ms.sam2 == "" and ms.note == ""
+    np.testing.assert_array_equal(ms.masks, ref)
+    with pytest.raises(ValueError, match="not the SAM2 masks"):
+        sam2_iou([frames], [sim], tmp_path / "iou.csv")
+    assert not (tmp_path / "iou.csv").exists()
+
+
+def test_unknown_mask_source_is_refused(tmp_path):
+    frames = _frames_file(tmp_path / "frames.h5", np.zeros((1, 8, 8), np.uint8))
+    with pytest.raises(ValueError, match="simulator"):
+        make_masks(frames, tmp_path / "m.h5", "grabcut")
+    with pytest.raises(ValueError, match="sam2"):
+        write_masks(tmp_path / "m.h5", np.zeros((1, 8, 8)), "grabcut", {})
+    assert not (tmp_path / "m.h5").exists()

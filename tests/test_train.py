@@ -42,25 +42,25 @@ def write_synthetic(tmp_path, *, grid=GRID, c=C, episodes=EPISODES, steps=STEPS_
 
 def small_cfg(**kw) -> TrainConfig:
     base = dict(steps=30, batch_size=16, lr=3e-3, warmup_steps=5, hidden=(32, 32, 32), val_fraction=0.2,
-                tl_tokens=2, ss_keypoints=4, eval_every=10, pooling_kwargs={})
+                eval_every=10, device="cpu")
     base.update(kw)
     return TrainConfig(**base)
 
 
-def _afa_kwargs(pooling: str) -> dict:
-    return {"head_dim": 8} if pooling == "afa" else {}
+#: Small pooling hyper-parameters (the config's pooling_params).
+PARAMS = {"global": {}, "ss": {"keypoints": 4}, "tl": {"num_tokens": 2}, "afa": {"head_dim": 8}}
 
 
-@pytest.mark.parametrize("pooling", ["pvr", "ss", "tl", "afa"])
+@pytest.mark.parametrize("pooling", ["global", "ss", "tl", "afa"])
 def test_multi_seed_matches_single_seed(tmp_path, pooling):
     feat, demos = write_synthetic(tmp_path)
     data = load_training_data(feat, demos)
-    cfg = small_cfg(pooling_kwargs=_afa_kwargs(pooling))
-    together = fit(data, pooling, [3, 7, 11], cfg, batched=True, progress=False)
-    alone = fit(data, pooling, [7], cfg, batched=False, progress=False)[0]
+    cfg = small_cfg()
+    together = fit(data, pooling, [3, 7, 11], cfg, PARAMS[pooling], stacked=True, progress=False)
+    alone = fit(data, pooling, [7], cfg, PARAMS[pooling], stacked=False, progress=False)[0]
     a, b = together[1].policy.state_dict(), alone.policy.state_dict()
     # Batched (vmapped) kernels may sum in another order than the unbatched ones. On the development
-    # machine pvr/ss/afa come out bit-identical and tl (its conv is batched as a grouped conv) within
+    # machine global/ss/afa come out bit-identical and tl (its conv is batched as a grouped conv) within
     # 2e-7 after 30 Adam steps; the tolerance leaves room for other BLAS builds and thread counts.
     for k in a:
         torch.testing.assert_close(a[k], b[k], rtol=1e-5, atol=1e-6, msg=f"{pooling}: {k}")
@@ -71,14 +71,14 @@ def test_multi_seed_matches_single_seed(tmp_path, pooling):
     assert not torch.equal(together[0].policy.state_dict()["mlp.0.weight"], a["mlp.0.weight"])
 
 
-@pytest.mark.parametrize("batched", [False, True])
-def test_same_seed_same_weights_bit_for_bit(tmp_path, batched):
+@pytest.mark.parametrize("stacked", [False, True])
+def test_same_seed_same_weights_bit_for_bit(tmp_path, stacked):
     feat, demos = write_synthetic(tmp_path)
     data = load_training_data(feat, demos)
-    cfg = small_cfg(steps=10, pooling_kwargs={"head_dim": 8})
-    seeds = [1, 2] if batched else [1]
-    r1 = fit(data, "afa", seeds, cfg, batched=batched, progress=False)
-    r2 = fit(data, "afa", seeds, cfg, batched=batched, progress=False)
+    cfg = small_cfg(steps=10)
+    seeds = [1, 2] if stacked else [1]
+    r1 = fit(data, "afa", seeds, cfg, PARAMS["afa"], stacked=stacked, progress=False)
+    r2 = fit(data, "afa", seeds, cfg, PARAMS["afa"], stacked=stacked, progress=False)
     for x, y in zip(r1, r2):
         sa, sb = x.policy.state_dict(), y.policy.state_dict()
         assert all(torch.equal(sa[k], sb[k]) for k in sa)
@@ -90,7 +90,7 @@ def test_overfits_tiny_dataset(tmp_path):
     data = load_training_data(feat, demos)
     cfg = small_cfg(steps=300, batch_size=32, lr=3e-3, warmup_steps=10, val_fraction=0.0, eval_every=50,
                     hidden=(64, 64, 64))
-    res = fit(data, "pvr", [0], cfg, progress=False)[0]
+    res = fit(data, "global", [0], cfg, progress=False)[0]
     first, last = res.curve[0]["train_loss"], res.curve[-1]["train_loss"]
     with torch.no_grad():
         pred = res.policy(None, data.global_feat, data.proprio)
@@ -103,7 +103,7 @@ def test_train_policies_writes_outputs(tmp_path):
     feat, demos = write_synthetic(tmp_path)
     cfg = small_cfg(steps=20)
     outs = [tmp_path / "out" / f"seed{s}" for s in (0, 1)]
-    configs = train_policies(feat, demos, "ss", [0, 1], cfg, outs, progress=False)
+    configs = train_policies(feat, demos, "ss", [0, 1], cfg, outs, pooling_params=PARAMS["ss"], progress=False)
     for s, out, cfg_s in zip((0, 1), outs, configs):
         assert {p.name for p in out.iterdir()} == {"policy.pt", "train_curve.csv", "train_curve.png"}
         policy, config = load_policy(out / "policy.pt")
@@ -141,7 +141,7 @@ def test_lr_schedule():
 
 @pytest.mark.parametrize(
     "kw", [dict(steps=0), dict(batch_size=-1), dict(lr=0.0), dict(warmup_steps=10, steps=5), dict(val_fraction=1.0),
-           dict(hidden=()), dict(action_std=0), dict(device="tpu"), dict(ss_keypoints=-1), dict(lr=float("nan"))]
+           dict(hidden=()), dict(action_std=0), dict(device="tpu"), dict(steps=20.0), dict(lr=float("nan"))]
 )
 def test_config_validation(kw):
     with pytest.raises(ValueError, match="TrainConfig"):
@@ -159,7 +159,7 @@ def test_unknown_pooling_lists_known(tmp_path):
 def test_ss_on_non_grid_tokens_fails_before_training(tmp_path):
     feat, demos = write_synthetic(tmp_path, tokens_l=11)  # 11 tokens, grid attr says 3 x 4
     with pytest.raises(ValueError, match="grid"):
-        train_policies(feat, demos, "ss", [0], small_cfg(), [tmp_path / "o"], progress=False)
+        train_policies(feat, demos, "ss", [0], small_cfg(), [tmp_path / "o"], pooling_params=PARAMS["ss"], progress=False)
     assert not (tmp_path / "o").exists()
 
 
@@ -170,18 +170,18 @@ def test_non_finite_features_raise(tmp_path):
         t[5, 2, 3] = np.nan
         f["tokens"][...] = t
     with pytest.raises(ValueError, match="NaN or inf.*frame 5"):
-        train_policies(feat, demos, "afa", [0], small_cfg(), [tmp_path / "o"], progress=False)
-    # the pvr pooling never reads the tokens, so it still trains
-    train_policies(feat, demos, "pvr", [0], small_cfg(steps=2, warmup_steps=0, eval_every=1), [tmp_path / "o"], progress=False)
+        train_policies(feat, demos, "afa", [0], small_cfg(), [tmp_path / "o"], pooling_params=PARAMS["afa"], progress=False)
+    # the global pooling never reads the tokens, so it still trains
+    train_policies(feat, demos, "global", [0], small_cfg(steps=2, warmup_steps=0, eval_every=1), [tmp_path / "o"], progress=False)
 
 
 def test_nan_loss_stops_with_clear_error(tmp_path):
     feat, demos = write_synthetic(tmp_path)
     data = load_training_data(feat, demos)
     data.global_feat[40:60] = float("nan")  # past the file check: the loss guard must stop the run
-    for batched in (False, True):
+    for stacked in (False, True):
         with pytest.raises(FloatingPointError, match="NaN/inf at step"):
-            fit(data, "pvr", [0, 1], small_cfg(), batched=batched, progress=False)
+            fit(data, "global", [0, 1], small_cfg(), stacked=stacked, progress=False)
 
 
 def test_mismatched_demos_raise(tmp_path):

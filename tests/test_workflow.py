@@ -26,21 +26,36 @@ def _snakemake(*args: str, cwd: Path = ROOT, timeout: int = 120) -> subprocess.C
     )
 
 
+def job_counts(stdout: str) -> dict[str, int]:
+    """The "Job stats" table of a dry run: rule -> number of jobs."""
+    lines = stdout.splitlines()
+    start = next(i for i, line in enumerate(lines) if line.startswith("Job stats"))
+    counts = {}
+    for line in lines[start + 3 :]:
+        parts = line.split()
+        if len(parts) != 2 or not parts[1].isdigit():
+            break
+        counts[parts[0]] = int(parts[1])
+    return counts
+
+
 def test_dry_run_default_config():
     res = _snakemake("-n", "--forceall")  # every job, even where results/ is already complete
     assert res.returncode == 0, res.stderr[-3000:]
-    for rule in ("demos", "features", "train", "evaluate", "report", "attention_metrics"):
-        assert rule in res.stdout
+    counts = job_counts(res.stdout)
+    # 1 task, 2 PVRs, 4 poolings, 2 seeds trained and evaluated together per (PVR, pooling, task)
+    assert counts["demos"] == 1 and counts["features"] == 2 and counts["frame_features"] == 2
+    assert counts["train"] == 8 and counts["evaluate"] == 8 and counts["masks"] == 1
+    # attention is measured for the poolings that have one: global (the PVR's own) and afa (its query)
+    assert counts["attention_metrics"] == 2 * 2
+    assert counts["report"] == counts["analysis_report"] == counts["all"] == 1
+    assert "sam2_iou" not in counts  # no SAM2 checkpoint configured
 
 
 def test_dry_run_paper_grid_lists_the_full_grid():
     res = _snakemake("-n", "--forceall", "reports/fig_results.pdf", "--configfile", "config/paper.yaml")
     assert res.returncode == 0, res.stderr[-3000:]
-    counts = {}
-    for line in res.stdout.splitlines():
-        parts = line.split()
-        if len(parts) == 2 and parts[1].isdigit():
-            counts[parts[0]] = int(parts[1])
+    counts = job_counts(res.stdout)
     # 15 PVRs x 4 poolings x 10 tasks x 5 seeds policies; the seeds of a (PVR, pooling, task) are trained
     # together in one job and evaluated together in one job (one output folder per seed)
     assert counts["evaluate"] == 15 * 4 * 10
@@ -56,6 +71,13 @@ def test_bad_config_stops_before_any_job():
     assert res.returncode != 0
     out = res.stdout + res.stderr
     assert "box-open-v3" in out and "box-close-v3" in out
+
+
+def test_unknown_pooling_or_pooling_argument_stops_before_any_job():
+    res = _snakemake("-n", "--config", "poolings=[maxpool]")
+    assert res.returncode != 0 and "maxpool" in res.stderr and "afa, global, ss, tl" in res.stderr
+    res = _snakemake("-n", "--config", "pooling_params={tl: {tokens: 8}}")
+    assert res.returncode != 0 and "pooling_params.tl" in res.stderr and "num_tokens" in res.stderr
 
 
 @pytest.mark.e2e
@@ -84,8 +106,16 @@ def test_tiny_end_to_end_run(tmp_path):
         path = tmp_path / "reports" / name
         assert path.is_file() and path.stat().st_size > 0, name
     assert (tmp_path / "reports" / "fig_results.pdf").read_bytes().startswith(b"%PDF")
-    table = (tmp_path / "reports" / "table_success.csv").read_text()
-    assert "random init" in table or "True" in table  # the random-init control is labelled
+    import pandas as pd
+
+    table = pd.read_csv(tmp_path / "reports" / "table_success.csv")
+    ctrl = table.set_index("pvr")["random_init"].groupby(level=0).first()
+    assert bool(ctrl["random_vit_t16"]) and not bool(ctrl["efficientnet_lite0"])  # controls are flagged ...
+    md = (tmp_path / "reports" / "table_success.md").read_text()
+    assert md.count("(random init)") == 4 and "EfficientNet-Lite0 (random init)" not in md  # ... and labelled
+    assert set(table["pooling"]) == {"global", "ss", "tl", "afa"}
+    metrics = sorted(p.relative_to(tmp_path).as_posix() for p in (tmp_path / "results/analysis/metrics").rglob("*.csv"))
+    assert len(metrics) == 2 * 2 * 2 and all(("/global/" in m) or ("/afa/" in m) for m in metrics)
     # nothing half-written is left behind
     leftovers = [p for p in tmp_path.rglob("*.tmp*")]
     assert not leftovers, leftovers

@@ -7,6 +7,7 @@ reused for every frame; image and segmentation come from the same scene update.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
 
@@ -184,6 +185,25 @@ class VisuomotorEnv:
     def proprio(self) -> np.ndarray:
         assert self._raw_obs is not None
         return np.asarray(self._raw_obs[:4], dtype=np.float32)
+
+    def object_pixel(self) -> tuple[float, float]:
+        """(x, y) pixel of the object of interest in the upright image, or (nan, nan) if it is off-screen.
+
+        MetaWorld's observation holds the first object's position at [4:7]; it is projected through the
+        camera's pinhole model (the camera looks down its -z axis, y up), turned like the image.
+        """
+        assert self._raw_obs is not None
+        size = self.cfg.image_size
+        cam = self.model.camera(self.cfg.camera).id
+        rel = np.asarray(self._raw_obs[4:7], dtype=np.float64) - self.data.cam_xpos[cam]
+        xc = self.data.cam_xmat[cam].reshape(3, 3).T @ rel
+        if not xc[2] < 0:
+            return (math.nan, math.nan)
+        f = 0.5 * size / math.tan(math.radians(float(self.model.cam_fovy[cam])) / 2)
+        u, v = size / 2 + f * xc[0] / -xc[2], size / 2 - f * xc[1] / -xc[2]
+        if self.cfg.camera in UPSIDE_DOWN_CAMERAS:  # rendered upside down, turned upright
+            u, v = size - u, size - v
+        return (float(u), float(v)) if 0 <= u < size and 0 <= v < size else (math.nan, math.nan)
 
     def _obs(self) -> Obs:
         image, mask = self._render_frame(self.masks)

@@ -38,6 +38,10 @@ def afa_heads(in_features: int, head_dim: int = 64) -> int:
 
 @register_pooling("afa")
 class AttentiveFeatureAggregation(Pooling):
+    attention_source = "query"
+    label = "PVR+AFA"
+    paper_order = 3
+
     def __init__(
         self,
         in_features: int,

@@ -2,8 +2,11 @@
 
 A pooling maps the frozen PVR's output to one vector per frame:
 ``forward(tokens (B, L, C), global_feat (B, C)) -> (B, out_features)``.
-Names are the paper's: ``pvr``, ``ss``, ``tl``, ``afa``; the registry key is also the config value,
-the wildcard value and the folder name.
+Registry keys: ``global`` (the paper's "PVR"), ``ss``, ``tl``, ``afa``; the key is also the config value, the
+wildcard value, the folder name and the key of the pooling's hyper-parameters in ``pooling_params``.
+A pooling owns its facts: its display label, its place in the paper's order, where its attention comes from
+and its hyper-parameters (its constructor's keyword arguments). A new pooling is one new file (a subclass
+registered with ``@register_pooling``) imported in ``afa/pooling/__init__.py``, plus its config entry.
 """
 
 from __future__ import annotations
@@ -14,11 +17,18 @@ from typing import Any
 import torch
 from torch import nn
 
-__all__ = ["Pooling", "register_pooling", "create_pooling", "list_poolings", "Grid"]
+__all__ = ["Pooling", "register_pooling", "create_pooling", "list_poolings", "get_pooling", "check_params",
+           "ATTENTION_SOURCES", "Grid"]
 
 Grid = tuple[int, int]
 
 _REGISTRY: dict[str, type[Pooling]] = {}
+
+#: Where a pooling's attention over the local tokens comes from: none, the PVR's own (ViT CLS attention,
+#: read from the feature cache), or a learned query of the pooling (returned by its forward).
+ATTENTION_SOURCES = ("none", "pvr", "query")
+#: Pooling names of earlier versions still accepted when loading checkpoints.
+_ALIASES = {"pvr": "global"}
 
 
 class Pooling(nn.Module):
@@ -31,12 +41,19 @@ class Pooling(nn.Module):
         out_features: width D of the pooled vector (computed, never hard-coded).
         uses_tokens: False where only the global feature is read (the training stage then does not
             load the local tokens at all).
+        attention_source: one of :data:`ATTENTION_SOURCES`; the attention analysis measures the poolings
+            whose source is not ``none``.
+        label: the name tables and figures use (the paper's: "PVR+AFA").
+        paper_order: position in the paper's tables (lower first).
         last_attention: (B, heads, L) attention of the last forward run with ``return_attention=True``
             for poolings that have one (``afa``); None otherwise.
     """
 
     name: str = ""
     uses_tokens: bool = True
+    attention_source: str = "none"
+    label: str = ""
+    paper_order: int = 100
 
     def __init__(self, in_features: int, grid: Grid | None) -> None:
         super().__init__()
@@ -67,7 +84,7 @@ class Pooling(nn.Module):
     def forward(
         self, tokens: torch.Tensor | None, global_feat: torch.Tensor, return_attention: bool = False
     ) -> torch.Tensor:
-        """Pool. Args: tokens (B, L, C) or None for ``pvr``; global_feat (B, C). Returns (B, out_features).
+        """Pool. Args: tokens (B, L, C) or None for ``global``; global_feat (B, C). Returns (B, out_features).
 
         With ``return_attention=True`` the attention weights (detached) are kept in ``last_attention``.
         """
@@ -83,7 +100,10 @@ def register_pooling(name: str) -> Callable[[type[Pooling]], type[Pooling]]:
     def deco(cls: type[Pooling]) -> type[Pooling]:
         if name in _REGISTRY:
             raise ValueError(f"pooling {name!r} is already registered ({_REGISTRY[name].__name__})")
+        if cls.attention_source not in ATTENTION_SOURCES:
+            raise ValueError(f"pooling {name!r}: attention_source must be one of {ATTENTION_SOURCES}")
         cls.name = name
+        cls.label = cls.label or f"PVR+{name.upper()}"
         _REGISTRY[name] = cls
         return cls
 
@@ -95,6 +115,29 @@ def list_poolings() -> list[str]:
     return sorted(_REGISTRY)
 
 
+def get_pooling(name: str) -> type[Pooling]:
+    """The registered class of ``name`` (old names such as ``pvr`` map to their new ones)."""
+    name = _ALIASES.get(name, name)
+    if name not in _REGISTRY:
+        raise ValueError(f"unknown pooling {name!r}; known poolings: {', '.join(list_poolings())}")
+    return _REGISTRY[name]
+
+
+def check_params(name: str, params: dict[str, Any]) -> None:
+    """Raise ValueError unless ``params`` are keyword arguments of pooling ``name``'s constructor.
+
+    Called at start-up on the config's ``pooling_params`` so a typo fails before any job.
+    """
+    import inspect
+
+    cls = get_pooling(name)
+    sig = inspect.signature(cls.__init__)
+    allowed = [p for p in sig.parameters if p not in ("self", "in_features", "grid")]
+    unknown = sorted(set(params) - set(allowed))
+    if unknown:
+        raise ValueError(f"pooling_params.{name}: unknown argument(s) {unknown}; {cls.__name__} takes {allowed}")
+
+
 def create_pooling(name: str, in_features: int, grid: Grid | list[int] | None = None, **kw: Any) -> Pooling:
     """Build the pooling ``name`` for tokens of width ``in_features`` on a ``grid`` (h, w).
 
@@ -102,10 +145,9 @@ def create_pooling(name: str, in_features: int, grid: Grid | list[int] | None = 
         ValueError: unknown name (the message lists the known ones), or a pooling that cannot apply
             (e.g. ``ss``/``tl`` without a grid).
     """
-    if name not in _REGISTRY:
-        raise ValueError(f"unknown pooling {name!r}; known poolings: {', '.join(list_poolings())}")
+    cls = get_pooling(name)
     if grid is not None:
         if len(grid) != 2 or int(grid[0]) <= 0 or int(grid[1]) <= 0:
             raise ValueError(f"pooling {name!r}: grid must be (h, w) with positive sizes, got {grid}")
         grid = (int(grid[0]), int(grid[1]))
-    return _REGISTRY[name](in_features, grid, **kw)
+    return cls(in_features, grid, **kw)

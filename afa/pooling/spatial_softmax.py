@@ -28,6 +28,9 @@ from afa.pooling.base import Grid, Pooling, register_pooling
 
 @register_pooling("ss")
 class SpatialSoftmax(Pooling):
+    label = "PVR+SS"
+    paper_order = 2
+
     def __init__(
         self,
         in_features: int,

@@ -20,6 +20,9 @@ from afa.pooling.base import Grid, Pooling, register_pooling
 
 @register_pooling("tl")
 class TokenLearner(Pooling):
+    label = "PVR+TL"
+    paper_order = 1
+
     def __init__(
         self,
         in_features: int,

@@ -21,7 +21,7 @@ def _inputs(b=2, c=24, dtype=torch.float64, seed=0):
 
 
 def test_registry_names_and_unknown():
-    assert list_poolings() == ["afa", "pvr", "ss", "tl"]
+    assert list_poolings() == ["afa", "global", "ss", "tl"]
     with pytest.raises(ValueError) as e:
         create_pooling("maxpool", 8, GRID)
     assert all(n in str(e.value) for n in list_poolings())
@@ -37,7 +37,7 @@ def test_grid_poolings_need_a_grid(name):
     p.check_tokens(L)
 
 
-@pytest.mark.parametrize("name", ["pvr", "ss", "tl", "afa"])
+@pytest.mark.parametrize("name", ["global", "ss", "tl", "afa"])
 def test_out_features_match_forward(name):
     p = create_pooling(name, 24, GRID).double()
     tokens, glob = _inputs()
@@ -47,7 +47,7 @@ def test_out_features_match_forward(name):
 
 # -- pvr -------------------------------------------------------------------------------------------------
 def test_pvr_is_identity_without_parameters():
-    p = create_pooling("pvr", 24, None)
+    p = create_pooling("global", 24, None)
     tokens, glob = _inputs()
     assert torch.equal(p(tokens, glob), glob) and torch.equal(p(None, glob), glob)
     assert sum(x.numel() for x in p.parameters()) == 0 and p.uses_tokens is False

@@ -20,24 +20,68 @@ rule analysis_frames:
         env=env_params,
         domains=["demo"] + DOMAINS,
         frames_per_domain=config["analysis"]["frames_per_domain"],
+        n_rollouts=config["analysis"]["n_rollouts"],
+        max_steps=config["analysis"]["max_steps"],
     script:
         "../scripts/analysis_frames.py"
+
+
+rule frame_features:
+    """Frozen PVR features (global, local tokens, ViT attention) of a task's analysis frames."""
+    input:
+        frames="results/analysis/frames/{task}.h5",
+        weights=weight_inputs,
+    output:
+        "results/analysis/features/{pvr}/{task}.h5",
+    log:
+        "logs/analysis/features/{pvr}/{task}.log",
+    benchmark:
+        "benchmarks/analysis/features/{pvr}/{task}.tsv"
+    conda:
+        "../envs/afa.yaml"
+    threads: 2
+    resources:
+        mem_mb=4000,
+        runtime=30,
+        gpu=1,
+    params:
+        weights_dir=config["weights_dir"],
+        batch_size=config["features"]["batch_size"],
+        device=config["features"]["device"],
+    script:
+        "../scripts/frame_features.py"
+
+
+rule masks:
+    """Robot and task-object masks of a task's analysis frames, from the simulator or from SAM2."""
+    input:
+        frames="results/analysis/frames/{task}.h5",
+        checkpoint=lambda wc: [SAM2_CHECKPOINT] if wc.source == "sam2" else [],
+    output:
+        "results/analysis/masks/{source}/{task}.h5",
+    log:
+        "logs/analysis/masks/{source}/{task}.log",
+    benchmark:
+        "benchmarks/analysis/masks/{source}/{task}.tsv"
+    conda:
+        "../envs/afa.yaml"
+    threads: 2
+    resources:
+        mem_mb=8000,
+        runtime=60,
+    script:
+        "../scripts/masks.py"
 
 
 rule attention_metrics:
     """Attention mass in the robot+object mask, entropy and top-90% Jaccard of every seed's policy."""
     input:
         frames="results/analysis/frames/{task}.h5",
-        policies=expand(
-            "results/policies/{{pvr}}/{{pooling}}/{{task}}/seed{seed}/policy.pt",
-            seed=SEEDS,
-        ),
-        weights=weight_inputs,
+        features="results/analysis/features/{pvr}/{task}.h5",
+        masks=f"results/analysis/masks/{MASK_SOURCE}/{{task}}.h5",
+        policies=metrics_policies,
     output:
-        expand(
-            "results/analysis/metrics/{{pvr}}/{{pooling}}/{{task}}/seed{seed}.csv",
-            seed=SEEDS,
-        ),
+        seed_paths("results/analysis/metrics/{pvr}/{pooling}/{task}/seed{seed}.csv"),
     log:
         "logs/analysis/metrics/{pvr}/{pooling}/{task}.log",
     benchmark:
@@ -48,21 +92,17 @@ rule attention_metrics:
     resources:
         mem_mb=4000,
         runtime=30,
-        gpu=1,
-    params:
-        mask_source=config["analysis"]["mask_source"],
-        sam2_checkpoint=config["analysis"]["sam2_checkpoint"],
-        weights_dir=config["weights_dir"],
     script:
         "../scripts/attention_metrics.py"
 
 
 rule analysis_report:
-    """Correlations of the attention metrics with OOD success (Fig. 6) and attention heatmaps (Figs. 1/7)."""
+    """Correlations of the attention metrics with OOD success (Fig. 5) and attention heatmaps (Figs. 1/7)."""
     input:
         metrics=all_metrics(),
         success="reports/table_success.csv",
         frames=expand("results/analysis/frames/{task}.h5", task=TASKS),
+        features=frame_features(),
         policies=attention_figure_policies(),
     output:
         table="reports/table_correlations.csv",
@@ -88,9 +128,7 @@ rule analysis_report:
         mem_mb=4000,
         runtime=30,
     params:
-        reps=config["analysis"]["bootstrap_reps"],
-        pvrs=PVRS,
-        weights_dir=config["weights_dir"],
+        bootstrap_reps=config["analysis"]["bootstrap_reps"],
     script:
         "../scripts/analysis_report.py"
 
@@ -99,7 +137,7 @@ rule sam2_iou:
     """IoU of SAM2 masks (prompted from the simulator's robot/object masks) against the simulator's."""
     input:
         frames=expand("results/analysis/frames/{task}.h5", task=TASKS),
-        checkpoint=SAM2_CHECKPOINT or [],
+        masks=expand("results/analysis/masks/sam2/{task}.h5", task=TASKS),
     output:
         "reports/table_sam2_iou.csv",
     log:
@@ -108,10 +146,9 @@ rule sam2_iou:
         "benchmarks/analysis/sam2_iou.tsv"
     conda:
         "../envs/afa.yaml"
-    threads: 2
+    threads: 1
     resources:
-        mem_mb=8000,
-        runtime=60,
-        gpu=1,
+        mem_mb=2000,
+        runtime=10,
     script:
         "../scripts/sam2_iou.py"

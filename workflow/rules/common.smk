@@ -1,24 +1,31 @@
 # Configuration validation, the grid, wildcard constraints and every helper function of the workflow.
 import os
 import re
+import warnings
 
-from afa.config import ConfigError, validate_config, load_schema
+from afa.config import ConfigError, build_configs, validate_config
+from afa.io.manifest import load_manifest
+from afa.io.manifest import weight_file as manifest_weight_file
 
 os.environ.setdefault("MUJOCO_GL", "egl")  # headless rendering; osmesa is the fallback
 
 try:
-    config.update(
-        validate_config(
-            config, load_schema(workflow.source_path("../schemas/config.schema.yaml"))
-        )
-    )
+    with warnings.catch_warnings(record=True) as _caught:
+        warnings.simplefilter("always", DeprecationWarning)
+        config.update(validate_config(config))
+    for _w in _caught:
+        logger.warning(f"config: {_w.message}")
+    CFG = build_configs(
+        config
+    )  # the typed stage configs, built once: a bad value fails here
+    for _note in CFG.warnings:
+        logger.warning(f"config: {_note}")
 except ConfigError as err:
     raise WorkflowError(str(err)) from None
 
 SAM2_CHECKPOINT = config["analysis"]["sam2_checkpoint"]
-if config["analysis"]["mask_source"] == "sam2" and not (
-    SAM2_CHECKPOINT and os.path.isfile(SAM2_CHECKPOINT)
-):
+MASK_SOURCE = config["analysis"]["mask_source"]
+if MASK_SOURCE == "sam2" and not (SAM2_CHECKPOINT and os.path.isfile(SAM2_CHECKPOINT)):
     raise WorkflowError(
         "analysis.mask_source is 'sam2' but analysis.sam2_checkpoint "
         f"({SAM2_CHECKPOINT!r}) is not a file: put the official sam2.1_hiera_tiny.pt "
@@ -33,11 +40,41 @@ SEEDS = config["seeds"]
 DOMAINS = config["evaluate"]["domains"]
 
 
+def _pooling_facts():
+    """Each configured pooling's constructor arguments (checked against the constructor) and attention source."""
+    from afa.pooling import check_params, get_pooling
+
+    params, sources = {}, {}
+    for p in POOLINGS:
+        params[p] = dict(config["pooling_params"].get(p, {}))
+        try:
+            get_pooling(p)  # an unknown name lists the known ones
+        except ValueError as err:
+            raise WorkflowError(
+                f"invalid configuration:\n  - config key 'poolings': {err}"
+            ) from None
+        try:
+            check_params(p, params[p])
+        except ValueError as err:
+            raise WorkflowError(
+                f"invalid configuration:\n  - config key {err}"
+            ) from None
+        sources[p] = get_pooling(p).attention_source
+    return params, sources
+
+
+POOLING_PARAMS, ATTENTION_SOURCE = _pooling_facts()
+# Poolings whose attention the analysis measures (the PVR's own CLS attention, a learned query).
+ATTENTION_POOLINGS = [p for p in POOLINGS if ATTENTION_SOURCE[p] != "none"]
+QUERY_POOLINGS = [p for p in POOLINGS if ATTENTION_SOURCE[p] == "query"]
+
+
 wildcard_constraints:
     task="|".join(re.escape(t) for t in TASKS),
     pvr="|".join(re.escape(p) for p in PVRS),
     pooling="|".join(POOLINGS),
     seed=r"\d+",
+    source="simulator|sam2",
 
 
 ENV = {
@@ -52,23 +89,19 @@ def env_params(wildcards):
     return dict(ENV, task=wildcards.task)
 
 
-def _weight_manifest():
-    """resources/weights/manifest.yaml: PVR name -> entry (file, url, sha256, package)."""
-    import yaml
-
-    with open(workflow.source_path("../../resources/weights/manifest.yaml")) as fh:
-        return yaml.safe_load(fh) or {}
+def pooling_params(wildcards):
+    return POOLING_PARAMS[wildcards.pooling]
 
 
-WEIGHT_MANIFEST = _weight_manifest()
+# -- weights (resources/weights/manifest.yaml, read by the same torch-free parser as the loaders) ----------
+WEIGHT_MANIFEST = load_manifest(
+    workflow.source_path("../../resources/weights/manifest.yaml")
+)
 
 
 def weight_file(pvr):
     """Local weight file of a PVR, or None (random-init controls, weights shipped in a PyPI package)."""
-    entry = WEIGHT_MANIFEST.get(pvr)
-    if entry is None or entry.get("package"):
-        return None
-    return f"{config['weights_dir']}/{entry['file']}"
+    return manifest_weight_file(pvr, config["weights_dir"], WEIGHT_MANIFEST)
 
 
 def weights_target():
@@ -87,15 +120,17 @@ def all_weight_files():
 
 def pvr_of_weight_file(wildcards):
     for name, entry in WEIGHT_MANIFEST.items():
-        if entry.get("file") == wildcards.filename:
+        if entry.file == wildcards.filename:
             return name
     raise WorkflowError(
         f"{wildcards.filename} is not a weight file of resources/weights/manifest.yaml"
     )
 
 
-def policy_paths(pvr, pooling, task):
-    return [f"results/policies/{pvr}/{pooling}/{task}/seed{s}/policy.pt" for s in SEEDS]
+# -- targets ----------------------------------------------------------------------------------------------
+def seed_paths(pattern):
+    """One path per configured seed of a per-seed pattern whose other wildcards stay open."""
+    return expand(pattern, seed=SEEDS, allow_missing=True)
 
 
 def all_rollouts():
@@ -108,15 +143,6 @@ def all_rollouts():
     )
 
 
-# Poolings whose attention the analysis measures: the PVR's own (ViT CLS) attention and AFA's query.
-ATTENTION_POOLINGS = [p for p in POOLINGS if p in ("pvr", "afa")]
-
-
-def sam2_reports():
-    """SAM2's IoU against the simulator masks, reported where a SAM2 checkpoint is configured."""
-    return ["reports/table_sam2_iou.csv"] if SAM2_CHECKPOINT else []
-
-
 def all_metrics():
     return expand(
         "results/analysis/metrics/{pvr}/{pooling}/{task}/seed{seed}.csv",
@@ -127,13 +153,41 @@ def all_metrics():
     )
 
 
+def frame_features():
+    return expand("results/analysis/features/{pvr}/{task}.h5", pvr=PVRS, task=TASKS)
+
+
 def attention_figure_policies():
-    """One AFA policy per (PVR, task) for the heatmap figure (none when AFA is not configured)."""
-    if "afa" not in POOLINGS:
-        return []
+    """One policy with a learned query per (PVR, task) for the heatmap figure (none without one)."""
     return expand(
-        "results/policies/{pvr}/afa/{task}/seed{seed}/policy.pt",
+        "results/policies/{pvr}/{pooling}/{task}/seed{seed}/policy.pt",
         pvr=PVRS,
+        pooling=QUERY_POOLINGS[:1],
         task=TASKS,
         seed=SEEDS[:1],
     )
+
+
+def metrics_policies(wildcards):
+    """The policies a metrics job reads: those of a learned query; none for the PVR's own attention."""
+    if ATTENTION_SOURCE[wildcards.pooling] != "query":
+        return []
+    return seed_paths(
+        f"results/policies/{wildcards.pvr}/{wildcards.pooling}/{wildcards.task}/seed{{seed}}/policy.pt"
+    )
+
+
+def final_targets():
+    """What `rule all` builds: the reports, plus the SAM2 IoU table when a SAM2 checkpoint is configured."""
+    targets = [
+        "reports/fig_results.pdf",
+        "reports/table_success.md",
+        "reports/table_pvrs.md",
+        "reports/fig_scenes.pdf",
+        "reports/textures.png",
+        "reports/fig_correlations.pdf",
+        "reports/fig_attention.pdf",
+    ]
+    if SAM2_CHECKPOINT:
+        targets.append("reports/table_sam2_iou.csv")
+    return targets

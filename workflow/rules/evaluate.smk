@@ -3,9 +3,8 @@ rule evaluate:
     out-of-domain: lockstep envs, one batched PVR forward per step, the PVR built once per job.
     """
     input:
-        policies=expand(
-            "results/policies/{{pvr}}/{{pooling}}/{{task}}/seed{seed}/policy.pt",
-            seed=SEEDS,
+        policies=seed_paths(
+            "results/policies/{pvr}/{pooling}/{task}/seed{seed}/policy.pt"
         ),
         weights=weight_inputs,
     output:

@@ -28,7 +28,7 @@ rule report:
         mem_mb=2000,
         runtime=10,
     params:
-        reps=config["report"]["bootstrap_reps"],
+        bootstrap_reps=config["report"]["bootstrap_reps"],
     script:
         "../scripts/report.py"
 

@@ -14,6 +14,10 @@ if config["train"]["multi_seed"]:
                 "results/policies/{{pvr}}/{{pooling}}/{{task}}/seed{seed}/train_curve.csv",
                 seed=SEEDS,
             ),
+            plots=expand(
+                "results/policies/{{pvr}}/{{pooling}}/{{task}}/seed{seed}/train_curve.png",
+                seed=SEEDS,
+            ),
         log:
             "logs/train/{pvr}/{pooling}/{task}.log",
         benchmark:
@@ -28,6 +32,7 @@ if config["train"]["multi_seed"]:
         params:
             seeds=SEEDS,
             train=config["train"],
+            pooling_params=pooling_params,
         script:
             "../scripts/train.py"
 
@@ -43,6 +48,7 @@ else:
             curves=[
                 "results/policies/{pvr}/{pooling}/{task}/seed{seed}/train_curve.csv"
             ],
+            plots=["results/policies/{pvr}/{pooling}/{task}/seed{seed}/train_curve.png"],
         log:
             "logs/train/{pvr}/{pooling}/{task}/seed{seed}.log",
         benchmark:
@@ -57,5 +63,6 @@ else:
         params:
             seeds=lambda wc: [int(wc.seed)],
             train=config["train"],
+            pooling_params=pooling_params,
         script:
             "../scripts/train.py"

@@ -21,10 +21,10 @@ properties:
     enum: [topview, corner, corner2, corner3, corner4, behindGripper, gripperPOV]
     default: corner
   image_size:
-    description: Side of the square rendered image in pixels; each PVR resizes to its own input size.
+    description: Side of the square rendered image in pixels (MuJoCo's default offscreen buffer allows up to 480); each PVR resizes to its own input size.
     type: integer
-    minimum: 32
-    maximum: 1024
+    minimum: 16
+    maximum: 480
     default: 224
   render:
     description: Render quality of the simulator's camera.
@@ -73,12 +73,22 @@ properties:
              dinov3, efficientnet_lite0, random_vit_t16, random_resnet50]
     default: [efficientnet_lite0, random_vit_t16]
   poolings:
-    description: "Poolings of the PVR's tokens: pvr (global feature), ss (Spatial Softmax), tl (TokenLearner), afa."
+    description: "Poolings of the PVR's tokens (registry names, `afa.pooling.list_poolings()`): global (the PVR's global feature, 'PVR' in tables), ss (Spatial Softmax), tl (TokenLearner), afa. The old name 'pvr' is accepted for 'global' with a deprecation warning."
     type: array
     minItems: 1
     uniqueItems: true
-    items: {type: string, enum: [pvr, ss, tl, afa]}
-    default: [pvr, ss, tl, afa]
+    items: {type: string}
+    default: [global, ss, tl, afa]
+  pooling_params:
+    description: "Hyper-parameters of each pooling, keyed by its registry name; each entry maps one to one onto the pooling's constructor arguments (checked at start-up against the constructor). A new pooling adds its own entry."
+    type: object
+    additionalProperties: {type: object}
+    default: {}
+    properties:
+      global: {description: "The PVR's global feature: no hyper-parameters.", type: object, default: {}}
+      ss: {description: "Spatial Softmax: keypoints (1x1 projection to K maps before the softmax; robomimic and diffusion_policy use 32; the paper does not say), temperature, learnable_temperature.", type: object, default: {keypoints: 32}}
+      tl: {description: "TokenLearner v1.0: num_tokens (M; 8 as in the TokenLearner paper's ViT experiments; the paper does not say), conv_layers, out_dim.", type: object, default: {num_tokens: 8}}
+      afa: {description: "Attentive Feature Aggregation: head_dim (64: 12 heads for ViT-B, 32 for ResNet-50, as the paper), num_heads, query_init_std.", type: object, default: {head_dim: 64}}
   seeds:
     description: Training seeds; each gives its own policy folder (the paper uses 5).
     type: array
@@ -126,8 +136,7 @@ properties:
       action_std: {description: Fixed standard deviation of the Gaussian policy., type: number, exclusiveMinimum: 0, default: 0.1}
       val_fraction: {description: Fraction of demonstration episodes held out for the validation loss., type: number, minimum: 0, exclusiveMaximum: 1, default: 0.1}
       multi_seed: {description: "Train all seeds of a (PVR, pooling, task) in one job: stacked parameters (vmap) on a GPU, one after another on a CPU, where that is faster.", type: boolean, default: true}
-      tl_tokens: {description: Number of TokenLearner tokens M., type: integer, minimum: 1, default: 8}
-      ss_keypoints: {description: Keypoints of Spatial Softmax (1x1 projection before the softmax)., type: integer, minimum: 1, default: 32}
+      eval_every: {description: Steps between rows of the training curve (validation and mean training loss)., type: integer, minimum: 1, default: 1000}
       device: {description: "Torch device for training (auto, cpu, cuda, cuda:N).", type: string, pattern: "^(auto|cpu|cuda(:[0-9]+)?)$", default: auto}
   evaluate:
     description: Closed-loop evaluation in-domain and out-of-domain.
@@ -164,6 +173,8 @@ properties:
         type: [string, "null"]
         default: null
       frames_per_domain: {description: Frames per domain and task on which attention is measured., type: integer, minimum: 1, default: 16}
+      n_rollouts: {description: "Expert rollouts (layouts and scenes) per domain that the frames are taken from; null: ceil(frames_per_domain / 8).", type: ["integer", "null"], minimum: 1, default: null}
+      max_steps: {description: Steps of each expert rollout of the analysis frames (frames are evenly spaced over them)., type: integer, minimum: 1, maximum: 500, default: 150}
       bootstrap_reps: {description: Bootstrap resamples of the correlation intervals., type: integer, minimum: 100, default: 2000}
   report:
     description: Aggregation of the success tables and figures.

@@ -1,13 +1,10 @@
 """Rule analysis_frames: frames of every domain with simulator masks, for the attention metrics."""
 
-from afa.analysis import make_analysis_frames
 from afa.envs import EnvConfig
+from afa.frames import make_analysis_frames
 from afa.utils import setup_logging
 
 setup_logging(snakemake.log[0])
-make_analysis_frames(
-    EnvConfig(**snakemake.params.env),
-    snakemake.params.domains,
-    snakemake.params.frames_per_domain,
-    snakemake.output[0],
-)
+p = snakemake.params
+make_analysis_frames(EnvConfig(**p.env), p.domains, p.frames_per_domain, snakemake.output[0],
+                     n_rollouts=p.n_rollouts, max_steps=p.max_steps)  # fmt: skip

@@ -1,23 +1,16 @@
 """Rule evaluate: closed-loop rollouts of each seed's policy in every configured domain."""
 
+from afa.config import EvalConfig
 from afa.envs import EnvConfig
-from afa.evaluate import EvalConfig, evaluate_policy
 from afa.utils import set_threads, setup_logging
 
 setup_logging(snakemake.log[0])
 set_threads(snakemake.threads)
+from afa.evaluate import evaluate_policy  # noqa: E402
 from afa.pvr import create_pvr  # noqa: E402  (after set_threads; before any rendering)
 
 cfg = EvalConfig(**snakemake.params.evaluate)
 pvr = create_pvr(snakemake.wildcards.pvr, weights_dir=snakemake.params.weights_dir, device=cfg.resolved_device())
 out = snakemake.output
 for policy, rollouts, frames in zip(snakemake.input.policies, out.rollouts, out.frames, strict=True):
-    evaluate_policy(
-        policy,
-        pvr,
-        EnvConfig(**snakemake.params.env),
-        cfg,
-        rollouts,
-        frames,
-        weights_dir=snakemake.params.weights_dir,
-    )
+    evaluate_policy(policy, pvr, EnvConfig(**snakemake.params.env), cfg, rollouts, frames)

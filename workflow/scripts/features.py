@@ -1,10 +1,11 @@
 """Rule features: frozen PVR features of a task's demonstration frames."""
 
-from afa.features import extract_features
 from afa.utils import set_threads, setup_logging
 
 setup_logging(snakemake.log[0])
 set_threads(snakemake.threads)
+from afa.features import extract_features  # noqa: E402
+
 extract_features(
     snakemake.wildcards.pvr,
     snakemake.input.demos,

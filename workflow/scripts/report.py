@@ -11,7 +11,7 @@ aggregate(
     out.table_md,
     out.per_task,
     out.per_task_md,
-    reps=snakemake.params.reps,
+    bootstrap_reps=snakemake.params.bootstrap_reps,
     seed=0,
 )
 plot_results(out.table, out.fig)
