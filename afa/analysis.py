@@ -126,7 +126,7 @@ def make_analysis_frames(
     """Record expert-driven frames with simulator masks under every domain's scenes.
 
     Rollout ``i`` of domain ``d`` uses the evaluation layout ``(task, "eval", i)`` and the scene
-    ``sample_scene(d, i)`` (the same as evaluation rollout ``i``); the scripted expert drives the arm, so the
+    ``sample_scene(d, task, 0, i)`` (the same as evaluation rollout ``i`` of seed 0); the scripted expert drives the arm, so the
     frames cover the whole task whatever the policies do. Domain ``demo`` (if ``include_demo``) replays
     training layouts ``(task, "train", i)`` in the unperturbed scene, as in the demonstrations. Frames are
     taken at evenly spaced steps of ``max_steps``.
@@ -171,7 +171,7 @@ def make_analysis_frames(
                 env.reset(split, r)
                 scene_json = "{}"
                 if scene_fn is not None:
-                    scene = scene_fn(domain, r)
+                    scene = scene_fn(domain, env_cfg.task, 0, r)  # seed 0's scenes for every policy
                     env.apply_scene(scene)
                     scene_json = json.dumps(scene.to_dict(), sort_keys=True, default=str)
                 take = set(np.unique(np.linspace(0, max_steps - 1, k).round().astype(int)).tolist())

@@ -1,7 +1,7 @@
 """Stage: closed-loop evaluation of one policy in the in-domain and perturbed scenes.
 
 One job = one (PVR, pooling, task, seed). Rollout ``i`` of domain ``d`` always uses the evaluation layout
-``(task, "eval", i)`` and the scene ``sample_scene(d, i)``, so every policy meets the same scenes. ``n_envs``
+``(task, "eval", i)`` and the scene ``sample_scene(d, task, seed, i)``, so every policy meets the same scenes. ``n_envs``
 environments step in lockstep in one process: each step renders the active environments, encodes their
 frames with ONE batched PVR forward, runs the policy once on the batch and steps each environment. An
 environment whose rollout ends (success, ``max_steps`` or an error) picks up the next pending rollout.
@@ -312,7 +312,7 @@ def run_rollouts(
         """Give ``slot`` the next pending rollout that resets cleanly (failed resets are recorded)."""
         while pending:
             domain, i = pending.pop()
-            scene = sample_scene(domain, i)
+            scene = sample_scene(domain, env_cfg.task, seed, i)
             slot.job = (domain, i)
             slot.result = RolloutResult(domain=domain, rollout=i, scene=scene.to_dict())
             slot.rng = _action_generator(seed, domain, i)

@@ -79,8 +79,9 @@ def test_evaluate_policy_outputs(pvr, tmp_path):
     assert (df.pvr == PVR).all() and (df.pooling == "afa").all() and (df.seed == 3).all()
     assert (df.task == TASK).all() and (df.random_init == 1).all()
     assert (df.steps == 6).all() and (df.error == "").all()
-    for _, r in df.iterrows():  # the scene is the domain's scene of that rollout index, whatever the policy
-        assert json.loads(r.scene) == json.loads(json.dumps(sample_scene(r.domain, r.rollout).to_dict()))
+    for _, r in df.iterrows():  # the scene is that (domain, task, seed, rollout)'s, whatever the policy
+        want = sample_scene(r.domain, TASK, int(r.seed), int(r.rollout)).to_dict()
+        assert json.loads(r.scene) == json.loads(json.dumps(want))
     assert out_png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     assert not list(tmp_path.glob(".*tmp*"))  # atomic writes leave no temporary files
 
@@ -106,11 +107,14 @@ def test_deterministic_and_independent_of_n_envs(pvr):
 def test_same_scenes_for_every_policy(pvr):
     cfg = EvalConfig(n_rollouts=1, max_steps=1, n_envs=3)
     a = run_rollouts(_policy(pvr, "afa"), pvr, ENV, cfg, seed=0, progress=False)
-    b = run_rollouts(_policy(pvr, "pvr", seed=1), pvr, ENV, cfg, seed=1, progress=False)
+    # another pooling and another initialisation, trained with the same seed: paired with the first
+    b = run_rollouts(_policy(pvr, "pvr", seed=1), pvr, ENV, cfg, seed=0, progress=False)
     for ra, rb in zip(a, b):
         assert ra.scene == rb.scene
         np.testing.assert_array_equal(ra.frames[0][1], rb.frames[0][1])  # first frame: same layout and scene
     assert not np.array_equal(a[0].frames[0][1], a[2].frames[0][1])  # the texture scene looks different
+    c = run_rollouts(_policy(pvr, "afa"), pvr, ENV, cfg, seed=1, progress=False)  # another seed's scenes
+    assert [r.scene for r in c[1:]] != [r.scene for r in a[1:]]
 
 
 def test_mismatched_policy_is_refused(pvr, tmp_path):

@@ -22,6 +22,7 @@ from afa.envs.config import UPSIDE_DOWN_CAMERAS, EnvConfig, layout_seed  # noqa:
 from afa.envs.masks import geom_labels, labels_from_segmentation  # noqa: E402
 
 if TYPE_CHECKING:
+    from afa.envs.distractors import Keepout, Placed
     from afa.envs.perturb import Scene
 
 __all__ = ["Obs", "VisuomotorEnv", "expert_policy_class"]
@@ -38,6 +39,7 @@ class Obs:
     image: np.ndarray  # (H, W, 3) uint8, upright
     proprio: np.ndarray  # (4,) float32: hand xyz, gripper opening
     mask: np.ndarray | None = None  # (H, W) uint8 labels 0 scene, 1 robot, 2 object
+    distractors: np.ndarray | None = None  # (H, W) bool: distractor pixels (labelled scene in ``mask``)
 
 
 def expert_policy_class(task: str) -> type:
@@ -72,6 +74,7 @@ class VisuomotorEnv:
         self._option = mujoco.MjvOption()
         self._option.sitegroup[:] = 0  # hide goal-site markers
         self._geom_labels = geom_labels(self.model)
+        self._visible_groups = np.array([1, 1, 1, 0, 0, 0], dtype=np.uint8)  # MuJoCo draws groups 0-2
         self.model.vis.quality.offsamples = 4 if cfg.multisample else 0
         # MetaWorld asks for a 4096^2 shadow map; 2048^2 looks the same at <= 480 px and halves the cost
         # of a shadowed frame on a CPU renderer.
@@ -80,6 +83,7 @@ class VisuomotorEnv:
         self._shadows = cfg.shadows
         self._patcher: Any = None
         self._raw_obs: np.ndarray | None = None
+        self.keepout: Keepout | None = None  # what distractors avoid in the current episode (set by reset)
         self.split: str | None = None
         self.index: int | None = None
         self.steps = 0
@@ -111,11 +115,26 @@ class VisuomotorEnv:
     def _upright(self, a: np.ndarray) -> np.ndarray:
         return np.ascontiguousarray(a[::-1, ::-1]) if self._upside_down else a
 
-    def _render_frame(self, with_mask: bool) -> tuple[np.ndarray, np.ndarray | None]:
+    @property
+    def camera_id(self) -> int:
+        """MuJoCo id of the env's camera."""
+        return int(self._camera)
+
+    @property
+    def distractors(self) -> tuple[Placed, ...]:
+        """The distractors drawn in the current episode (empty unless a distractor scene is applied)."""
+        return () if self._patcher is None else self._patcher.placed
+
+    def _render_frame(self, with_mask: bool) -> tuple[np.ndarray, np.ndarray | None, np.ndarray | None]:
         r = self.renderer
         r.update_scene(self.data, camera=self._camera, scene_option=self._option)
+        placed = self.distractors
+        if placed:
+            from afa.envs.distractors import add_to_scene
+
+            add_to_scene(r.scene, placed)
         image = self._upright(r.render())
-        mask = None
+        mask = dmask = None
         if with_mask:
             r.enable_segmentation_rendering()
             try:
@@ -123,7 +142,13 @@ class VisuomotorEnv:
             finally:
                 r.disable_segmentation_rendering()
             mask = self._upright(labels_from_segmentation(seg, self._geom_labels))
-        return image, mask
+            if placed:
+                from afa.envs.distractors import distractor_mask
+
+                dmask = self._upright(distractor_mask(seg))
+            else:
+                dmask = np.zeros(mask.shape, dtype=bool)
+        return image, mask, dmask
 
     def render(self) -> np.ndarray:
         """The current frame, (H, W, 3) uint8, upright."""
@@ -134,10 +159,20 @@ class VisuomotorEnv:
         return self.render_with_mask()[1]
 
     def render_with_mask(self) -> tuple[np.ndarray, np.ndarray]:
-        """Image and mask of the current frame from one scene update."""
-        image, mask = self._render_frame(True)
+        """Image and mask of the current frame from one scene update (distractors are labelled scene)."""
+        image, mask, _ = self._render_frame(True)
         assert mask is not None
         return image, mask
+
+    def render_with_masks(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Image, mask and (H, W) bool distractor mask of the current frame from one scene update."""
+        image, mask, dmask = self._render_frame(True)
+        assert mask is not None and dmask is not None
+        return image, mask, dmask
+
+    def distractor_mask(self) -> np.ndarray:
+        """(H, W) bool: pixels of the current frame showing a distractor (label 0 in ``segmentation``)."""
+        return self.render_with_masks()[2]
 
     # ------------------------------------------------------------------ episodes
     @staticmethod
@@ -162,7 +197,33 @@ class VisuomotorEnv:
         self.layout = np.array(env._last_rand_vec, dtype=np.float64)
         self.split, self.index, self.steps = split, int(index), 0
         self._raw_obs = raw
+        self.keepout = self._keepout(raw)
+        if self._patcher is not None:
+            self._patcher.place(self.keepout)  # distractors avoid this episode's objects and path
         return self._obs()
+
+    def camera_sees(self, point: np.ndarray) -> bool:
+        """Whether the segment from the camera to a world point crosses no visible geom (groups 0-2)."""
+        d = self.data
+        origin = d.cam_xpos[self._camera].astype(np.float64)
+        vec = np.asarray(point, dtype=np.float64) - origin
+        hit = np.array([-1], dtype=np.int32)
+        dist = mujoco.mj_ray(self.model, d, origin, vec, self._visible_groups, 1, -1, hit)
+        return bool(dist < 0 or dist >= 1.0 - 1e-6)  # dist is in units of |vec|
+
+    def _keepout(self, raw: np.ndarray) -> Keepout:
+        """Task objects, goal, robot path and lines of sight at reset, for placing distractors."""
+        from afa.envs.distractors import keepout_from_state
+
+        m, d = self.model, self.data
+        points = [raw[0:3], raw[4:7]]
+        if np.any(raw[11:14] != 0):  # a second object (MetaWorld pads the slot with zeros otherwise)
+            points.append(raw[11:14])
+        points.append(raw[36:39])  # the goal
+        return keepout_from_state(
+            np.nonzero(self._geom_labels == 2)[0], d.geom_xpos, d.geom_xmat, m.geom_aabb,
+            np.asarray(points), d.cam_xpos[self._camera], d.cam_xmat[self._camera], float(m.cam_fovy[self._camera]),
+        )  # fmt: skip
 
     def step(self, action: np.ndarray) -> tuple[Obs, bool]:
         """Apply ``action`` (4,) in [-1, 1]; returns the next observation and whether the task is solved."""
@@ -186,12 +247,13 @@ class VisuomotorEnv:
         return np.asarray(self._raw_obs[:4], dtype=np.float32)
 
     def _obs(self) -> Obs:
-        image, mask = self._render_frame(self.masks)
-        return Obs(image=image, proprio=self.proprio(), mask=mask)
+        image, mask, dmask = self._render_frame(self.masks)
+        return Obs(image=image, proprio=self.proprio(), mask=mask, distractors=dmask)
 
     # ------------------------------------------------------------------ perturbations
     def apply_scene(self, scene: Scene) -> None:
-        """Apply an out-of-domain scene (lighting / table texture); undone by ``restore_scene``."""
+        """Apply an out-of-domain scene (lights, table texture, camera, distractors); undone by
+        ``restore_scene``. Distractors are placed for the current episode and again at every reset."""
         from afa.envs.perturb import ScenePatcher
 
         if self._patcher is None:
@@ -199,7 +261,7 @@ class VisuomotorEnv:
         self._patcher.apply(scene)
 
     def restore_scene(self) -> None:
-        """Put back the original lights and table texture."""
+        """Put back the original lights, table texture and camera, and remove the distractors."""
         if self._patcher is not None:
             self._patcher.restore()
 

@@ -27,8 +27,25 @@ def project(env, point):
     return int(round(r)), int(round(c))
 
 
-def test_orientation_and_masks_match_the_geometry(box_env):
-    obs = box_env.reset("train", 0)
+# camera-domain offsets at the corners of their ranges (metres, degrees): the image must stay upright
+CAMERA_CORNERS = [(0.03, -0.03, 0.03, 3.0, -3.0, 3.0), (-0.03, 0.03, -0.03, -3.0, 3.0, -3.0)]
+
+
+@pytest.mark.parametrize("camera", [None, *CAMERA_CORNERS, "sampled"])
+def test_orientation_and_masks_match_the_geometry(box_env, camera):
+    from afa.envs.perturb import Scene, sample_scene
+
+    if camera == "sampled":
+        box_env.apply_scene(sample_scene("camera", "box-close-v3", 0, 0))
+    elif camera is not None:
+        box_env.apply_scene(Scene("camera", "box-close-v3", 0, 0, camera=camera))
+    try:
+        _check_orientation(box_env, box_env.reset("train", 0), top_rows=8 if camera is None else 16)
+    finally:
+        box_env.restore_scene()
+
+
+def _check_orientation(box_env, obs, top_rows):
     mask = obs.mask
     assert obs.image.shape == (64, 64, 3) and obs.image.dtype == np.uint8
     assert mask.shape == (64, 64) and set(np.unique(mask)) == {0, 1, 2}
@@ -37,24 +54,30 @@ def test_orientation_and_masks_match_the_geometry(box_env):
     m, d = box_env.model, box_env.data
     labels = box_env._geom_labels
     visible = (m.geom_group < 3) & (m.geom_rgba[:, 3] > 0)
+    pts = []
     for label in (1, 2):
-        pts = [project(box_env, d.geom_xpos[g]) for g in np.nonzero(visible & (labels == label))[0]]
-        pts = [(r, c) for r, c in pts if 1 <= r < 63 and 1 <= c < 63]
-        assert len(pts) >= 3
+        p = [project(box_env, d.geom_xpos[g]) for g in np.nonzero(visible & (labels == label))[0]]
+        p = [(r, c, label) for r, c in p if 1 <= r < 63 and 1 <= c < 63]
+        assert len(p) >= 3
+        pts += p
 
-        def hits(mk, pts=pts, label=label):
-            return np.mean([(mk[r - 1 : r + 2, c - 1 : c + 2] == label).any() for r, c in pts])
+    def hits(mk, label):
+        return np.mean([(mk[r - 1 : r + 2, c - 1 : c + 2] == lb).any() for r, c, lb in pts if lb == label])
 
-        assert hits(mask) >= 0.7, label
-        assert hits(mask) > hits(mask[::-1, ::-1]) and hits(mask) > hits(mask[:, ::-1]), label
+    for label in (1, 2):
+        assert hits(mask, label) >= 0.7, label
+    # pooled over robot and objects (an object near the image's centre line hits when mirrored as well)
+    score = sum(hits(mask, lb) for lb in (1, 2))
+    assert score > sum(hits(mask[::-1, ::-1], lb) for lb in (1, 2))
+    assert score > sum(hits(mask[:, ::-1], lb) for lb in (1, 2))
     # upright: what is higher in the world is higher in the image (the camera is not rolled)
     hand = d.body("hand").xpos
     r_low, c_low = project(box_env, hand - [0, 0, 0.1])
     r_high, c_high = project(box_env, hand + [0, 0, 0.1])
     assert r_high < r_low - 3 and abs(c_high - c_low) < abs(r_high - r_low)
-    # the arm enters from the top right of this view
+    # the arm enters from the top right of this view (a turned camera may lower it a little)
     rows, cols = np.nonzero(mask == 1)
-    assert cols.mean() > 32 and (mask[:8] == 1).any()
+    assert cols.mean() > 32 and (mask[:top_rows] == 1).any()
     # robot pixels of the image are the Sawyer's red
     rgb = obs.image[mask == 1].astype(float).mean(0)
     assert rgb[0] > 1.5 * rgb[1] and rgb[0] > 1.5 * rgb[2]
