@@ -1,8 +1,11 @@
-"""Stages ``fig_scenes`` and ``textures``: the paper's Fig. 3 with simulator masks, and a texture sheet.
+"""Stages ``fig_scenes`` and ``textures``: the paper's Fig. 3 for every domain, with masks, and a texture sheet.
 
-``draw_scenes`` shows, per task, the in-domain frame, ``n_lighting`` lighting scenes and ``n_texture``
-texture scenes (``afa.envs.perturb.sample_scene(domain, i)``, the very scenes rollout ``i`` is evaluated
-on) of the first evaluation layout, and under each frame the simulator's robot / object / scene mask.
+``draw_scenes`` shows, per task, the in-domain frame and ``n_per_domain`` scenes of every other domain:
+scene ``r`` is ``afa.envs.perturb.sample_scene(domain, task, seed, r)`` on evaluation layout ``r``, the
+very first frame of evaluation rollout ``r`` of the policies trained with ``seed`` (0 by default). Under
+each frame the simulator's robot / object / scene mask, with distractor pixels (labelled scene) marked.
+Two rows at the bottom sweep the lights over the paper's position range, once as MetaWorld's directional
+lights (only the shadows move) and once as the lighting domain's spot lights.
 """
 
 from __future__ import annotations
@@ -16,87 +19,158 @@ import numpy as np
 from afa.envs import EnvConfig
 from afa.io import atomic_path
 
-__all__ = ["draw_scenes", "texture_contact_sheet", "MASK_COLOURS", "overlay_mask"]
+__all__ = ["draw_scenes", "light_position_sweep", "texture_contact_sheet", "MASK_COLOURS", "overlay_mask",
+           "DISTRACTOR_COLOUR", "SWEEP_POSITIONS"]  # fmt: skip
 
 log = logging.getLogger("afa")
 
 #: RGB of the mask labels in figures: scene, robot, object.
 MASK_COLOURS = np.array([[40, 40, 40], [50, 110, 230], [60, 200, 90]], dtype=np.uint8)
+#: RGB of distractor pixels in figures (label "scene" in the masks, marked on top of it).
+DISTRACTOR_COLOUR = np.array([230, 60, 200], dtype=np.uint8)
+#: Light positions of the sweep (all three lights at one point), across the paper's range.
+SWEEP_POSITIONS: tuple[tuple[float, float, float], ...] = (
+    (-2.0, -2.0, 1.0), (2.0, -2.0, 1.0), (0.0, 2.0, 3.0), (0.0, 0.6, 0.5), (-1.5, 0.5, 2.0),
+)  # fmt: skip
 
 
-def overlay_mask(image: np.ndarray, mask: np.ndarray, alpha: float = 0.6) -> np.ndarray:
-    """Blend the label colours over a (dimmed) image; (H, W, 3) uint8."""
+def overlay_mask(
+    image: np.ndarray, mask: np.ndarray, alpha: float = 0.6, distractors: np.ndarray | None = None
+) -> np.ndarray:
+    """Blend the label colours (and ``DISTRACTOR_COLOUR`` where ``distractors``) over an image; (H, W, 3) uint8."""
     colours = MASK_COLOURS[mask].astype(np.float64)
+    if distractors is not None:
+        colours[distractors] = DISTRACTOR_COLOUR
     out = (1 - alpha) * image.astype(np.float64) + alpha * colours
     return out.clip(0, 255).astype(np.uint8)
 
 
-def _frames(cfg: EnvConfig, n_lighting: int, n_texture: int) -> list[tuple[str, np.ndarray, np.ndarray]]:
+def _title(scene) -> str:
+    if scene.domain == "id":
+        return "in-domain"
+    if scene.domain == "texture":
+        return f"texture: {scene.texture}"
+    if scene.domain == "distractors":
+        return f"distractors ({len(scene.distractors)})"
+    if scene.domain == "camera":
+        dx, dy, dz, pan, tilt, roll = scene.camera
+        return f"camera {100 * max(abs(dx), abs(dy), abs(dz)):.1f} cm, {max(abs(pan), abs(tilt), abs(roll)):.1f}°"
+    if scene.domain == "combined":
+        return f"combined: {scene.texture}"
+    return f"{scene.domain} {scene.rollout}"
+
+
+def _frames(
+    cfg: EnvConfig, domains: Sequence[str], n_per_domain: int, seed: int
+) -> list[tuple[str, np.ndarray, np.ndarray, np.ndarray]]:
     from afa.envs import VisuomotorEnv
     from afa.envs.perturb import sample_scene
 
-    scenes = [sample_scene("id", 0)]
-    scenes += [sample_scene("lighting", i) for i in range(n_lighting)]
-    scenes += [sample_scene("texture", i) for i in range(n_texture)]
+    scenes = [sample_scene(d, cfg.task, seed, r) for d in domains for r in range(1 if d == "id" else n_per_domain)]
     out = []
     with VisuomotorEnv(cfg) as env:
-        env.reset("eval", 0)
         for scene in scenes:
             env.apply_scene(scene)
-            image, mask = env.render_with_mask()
+            env.reset("eval", scene.rollout)  # distractors are placed for this layout
+            image, mask, dmask = env.render_with_masks()
             env.restore_scene()
-            title = (
-                "in-domain"
-                if scene.domain == "id"
-                else (
-                    f"lighting {scene.index}" if scene.domain == "lighting" else f"texture: {scene.texture}"
-                )
-            )
-            out.append((title, image, mask))
+            out.append((_title(scene), image, mask, dmask))
+    return out
+
+
+def light_position_sweep(cfg: EnvConfig, seed: int = 0) -> dict[str, list[np.ndarray]]:
+    """Frames of lighting scene 0 with all lights moved to each of ``SWEEP_POSITIONS``.
+
+    Returns ``{"directional": [...], "spot": [...]}``: MetaWorld's own directional lights, then the
+    lighting domain's spot lights; colours and directions are the scene's in both.
+    """
+    from dataclasses import replace
+
+    from afa.envs import VisuomotorEnv
+    from afa.envs.perturb import sample_scene
+
+    scene = sample_scene("lighting", cfg.task, seed, 0)
+    out: dict[str, list[np.ndarray]] = {"directional": [], "spot": []}
+    with VisuomotorEnv(cfg) as env:
+        env.reset("eval", 0)
+        for kind in out:
+            for p in SWEEP_POSITIONS:
+                env.apply_scene(replace(scene, light_pos=(p, p, p)))
+                if kind == "directional":
+                    env.model.light_directional[:3] = 1
+                out[kind].append(env.render())
+            env.restore_scene()
     return out
 
 
 def draw_scenes(
     env_cfgs: EnvConfig | Sequence[EnvConfig],
     out_pdf: str | os.PathLike,
-    n_lighting: int = 3,
-    n_texture: int = 3,
+    n_per_domain: int = 2,
+    domains: Sequence[str] | None = None,
+    seed: int = 0,
+    light_sweep: bool = True,
 ) -> None:
     """Draw the scene grid (Fig. 3) with a mask row under every task's frames.
 
     Args:
         env_cfgs: one EnvConfig per task (a single one is accepted too).
         out_pdf: output figure (format from the extension; written atomically).
-        n_lighting: lighting scenes per task (indices 0..n-1).
-        n_texture: texture scenes per task (indices 0..n-1).
+        n_per_domain: scenes per perturbed domain (rollouts 0..n-1); the in-domain scene is shown once.
+        domains: domains to show (default every domain of ``afa.envs.perturb.DOMAINS``).
+        seed: the training seed whose evaluation scenes are shown.
+        light_sweep: add the light-position sweep of the first task (directional vs spot lights).
     """
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
+    from afa.envs.perturb import DOMAINS
+
     cfgs = [env_cfgs] if isinstance(env_cfgs, EnvConfig) else list(env_cfgs)
     if not cfgs:
         raise ValueError("draw_scenes needs at least one EnvConfig")
-    ncol = 1 + n_lighting + n_texture
-    fig, axes = plt.subplots(2 * len(cfgs), ncol, figsize=(1.8 * ncol, 3.7 * len(cfgs)), squeeze=False)
+    domains = list(DOMAINS if domains is None else domains)
+    bad = [d for d in domains if d not in DOMAINS]
+    if bad or not domains:
+        raise ValueError(f"domains must be a non-empty subset of {list(DOMAINS)}, got {domains}")
+    if n_per_domain < 1:
+        raise ValueError(f"n_per_domain must be >= 1, got {n_per_domain}")
+    ncol = max(sum(1 if d == "id" else n_per_domain for d in domains), len(SWEEP_POSITIONS) if light_sweep else 1)
+    nrow = 2 * len(cfgs) + (2 if light_sweep else 0)
+    fig, axes = plt.subplots(nrow, ncol, figsize=(1.8 * ncol, 1.85 * nrow + 0.3), squeeze=False)
+    for ax in axes.flat:
+        ax.axis("off")
     for t, cfg in enumerate(cfgs):
         log.info("fig_scenes: rendering %s", cfg.task)
-        for j, (title, image, mask) in enumerate(_frames(cfg, n_lighting, n_texture)):
+        for j, (title, image, mask, dmask) in enumerate(_frames(cfg, domains, n_per_domain, seed)):
             top, bottom = axes[2 * t, j], axes[2 * t + 1, j]
             top.imshow(image)
             top.set_title(title, fontsize=7)
-            bottom.imshow(overlay_mask(image, mask))
-            for ax in (top, bottom):
-                ax.set_xticks([])
-                ax.set_yticks([])
-        axes[2 * t, 0].set_ylabel(cfg.task, fontsize=8)
-        axes[2 * t + 1, 0].set_ylabel("simulator mask", fontsize=7)
+            bottom.imshow(overlay_mask(image, mask, distractors=dmask))
+        axes[2 * t, 0].text(-0.08, 0.5, cfg.task, fontsize=8, rotation=90, va="center", ha="right",
+                            transform=axes[2 * t, 0].transAxes)  # fmt: skip
+        axes[2 * t + 1, 0].text(-0.08, 0.5, "simulator mask", fontsize=7, rotation=90, va="center", ha="right",
+                                transform=axes[2 * t + 1, 0].transAxes)  # fmt: skip
+    if light_sweep:
+        log.info("fig_scenes: light-position sweep on %s", cfgs[0].task)
+        sweep = light_position_sweep(cfgs[0], seed)
+        for k, (kind, frames) in enumerate(sweep.items()):
+            row = 2 * len(cfgs) + k
+            ref = frames[0].astype(int)
+            for j, (p, frame) in enumerate(zip(SWEEP_POSITIONS, frames)):
+                ax = axes[row, j]
+                ax.imshow(frame)
+                mad = np.abs(frame.astype(int) - ref).mean()
+                ax.set_title(f"{kind} lights at {p}\n|diff| to first {mad:.1f}", fontsize=6)
+            axes[row, 0].text(-0.08, 0.5, f"{kind} lights", fontsize=7, rotation=90, va="center", ha="right",
+                              transform=axes[row, 0].transAxes)  # fmt: skip
     handles = [
         matplotlib.patches.Patch(color=MASK_COLOURS[i] / 255, label=name)
         for i, name in enumerate(("scene", "robot", "object"))
-    ]
-    fig.legend(handles=handles, loc="lower center", ncol=3, fontsize=8, frameon=False)
+    ] + [matplotlib.patches.Patch(color=DISTRACTOR_COLOUR / 255, label="distractor (labelled scene)")]
+    fig.legend(handles=handles, loc="lower center", ncol=4, fontsize=8, frameon=False)
     fig.tight_layout(rect=(0, 0.03, 1, 1))
     with atomic_path(out_pdf) as tmp:
         fig.savefig(tmp, dpi=200)

@@ -73,7 +73,7 @@ def main() -> None:
         r_id = per_call(env.render, args.frames)
         rows.append(("render in-domain", r_id, "1.00 x"))
         for domain in ("lighting", "texture"):
-            scene = sample_scene(domain, 0)
+            scene = sample_scene(domain, cfg.task, 0, 0)
             env.apply_scene(scene)
             r = per_call(env.render, args.frames)
             rows.append((f"render {domain}", r, f"{r / r_id:.2f} x in-domain"))

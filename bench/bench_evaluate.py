@@ -42,7 +42,7 @@ def reference_loop(policy, pvr, env_cfg, cfg: EvalConfig, seed: int) -> tuple[in
     with VisuomotorEnv(env_cfg) as env, torch.inference_mode():
         for domain in cfg.domains:
             for i in range(cfg.n_rollouts):
-                env.apply_scene(sample_scene(domain, i))
+                env.apply_scene(sample_scene(domain, env_cfg.task, seed, i))
                 obs = env.reset("eval", i)
                 g = torch.Generator().manual_seed(stable_hash("ref", seed, domain, i))
                 for _ in range(cfg.max_steps):
@@ -72,7 +72,7 @@ def physics_and_render(env_cfg, n: int = 30) -> dict[str, float]:
         zero = np.zeros(4, np.float32)
         out["physics"] = per_call(lambda: env._env.step(zero), n)  # MetaWorld step only, no image
         for domain in ("id", "lighting", "texture"):
-            env.apply_scene(sample_scene(domain, 0))
+            env.apply_scene(sample_scene(domain, env_cfg.task, 0, 0))
             out[f"render_{domain}"] = per_call(env.render, n)
         env.restore_scene()
     return out

@@ -20,7 +20,7 @@ rule demos:
 
 
 rule fig_scenes:
-    """The paper's Fig. 3: in-domain, lighting and texture frames per task, with simulator masks."""
+    """The paper's Fig. 3 for every domain (seed 0's scenes), with simulator masks and a light sweep."""
     output:
         report(
             "reports/fig_scenes.pdf",
@@ -40,6 +40,8 @@ rule fig_scenes:
     params:
         env=ENV,
         tasks=TASKS,
+        n_per_domain=2,
+        seed=0,
     script:
         "../scripts/fig_scenes.py"
 

@@ -136,11 +136,11 @@ properties:
     default: {}
     properties:
       domains:
-        description: "Evaluation domains: id (training scene), lighting (randomised lights), texture (30 table textures)."
+        description: "Evaluation domains: id (training scene), lighting (randomised spot lights), texture (30 table textures), distractors (1-4 visual objects on the table), camera (camera moved by up to 3 cm and 3 degrees), combined (lighting + texture + distractors)."
         type: array
         minItems: 1
         uniqueItems: true
-        items: {type: string, enum: [id, lighting, texture]}
+        items: {type: string, enum: [id, lighting, texture, distractors, camera, combined]}
         default: [id, lighting, texture]
       n_rollouts: {description: Rollouts per domain and policy., type: integer, minimum: 1, default: 25}
       max_steps: {description: Maximum steps of a rollout (the paper uses 175)., type: integer, minimum: 1, maximum: 500, default: 175}

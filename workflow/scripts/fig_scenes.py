@@ -6,4 +6,9 @@ from afa.utils import setup_logging
 
 setup_logging(snakemake.log[0])
 env = snakemake.params.env
-draw_scenes([EnvConfig(task=t, **env) for t in snakemake.params.tasks], snakemake.output[0])
+draw_scenes(
+    [EnvConfig(task=t, **env) for t in snakemake.params.tasks],
+    snakemake.output[0],
+    n_per_domain=snakemake.params.n_per_domain,
+    seed=snakemake.params.seed,
+)
