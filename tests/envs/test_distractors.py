@@ -122,3 +122,41 @@ def test_distractor_objects_have_their_own_ids_in_the_segmentation():
         rr.disable_segmentation_rendering()
         ids = set(np.unique(seg[..., 0][distractor_mask(seg)]).tolist())
         assert ids == set(range(n))  # each placed distractor is visible and separately identified
+
+
+def test_placement_picks_the_first_clear_candidate():
+    """place_distractors against a brute-force check on a synthetic keep-out (camera looking straight down)."""
+    from afa.envs.distractors import Distractor, Keepout, place_distractors
+
+    rng = np.random.default_rng(0)
+    keep = Keepout(
+        boxes=np.array([[-0.1, 0.5, 0.1, 0.7]]),
+        segments=np.array([[[0.0, 0.0], [0.0, 0.6]], [[0.0, 0.6], [0.4, 0.9]]]),
+        cam_pos=np.array([0.0, 0.6, 2.0]),
+        cam_mat=np.eye(3),
+        fovy=60.0,
+    )
+    cands = tuple((float(x), float(y)) for x, y in rng.uniform([-0.6, 0.25], [0.6, 0.95], (200, 2)))
+    ds = tuple(Distractor("cylinder", (0.03, 0.02, 0.0), (1, 0, 0, 1), 0.0, cands[k::4]) for k in range(4))
+
+    seg_pts = np.concatenate([np.linspace(a, b, 20001) for a, b in keep.segments])  # dense samples
+
+    def clear(x, y, r, placed):
+        bx = keep.boxes[0]
+        box_gap = np.hypot(max(bx[0] - x, x - bx[2], 0), max(bx[1] - y, y - bx[3], 0))
+        seg_gap = np.hypot(seg_pts[:, 0] - x, seg_pts[:, 1] - y).min()
+        # centre (z = 0.02) and top (z = 0.04) within 92% of the half field of view of the camera at z = 2
+        in_view = all(abs(v - c) / (2.0 - z) < np.tan(np.deg2rad(30)) * 0.92
+                      for v, c in ((x, 0.0), (y, 0.6)) for z in (0.02, 0.04))  # fmt: skip
+        apart = all(np.hypot(x - q[0], y - q[1]) >= r + 0.03 + 0.01 for q in placed)
+        return box_gap >= r + CLEARANCE and seg_gap >= r + CLEARANCE - 1e-4 and in_view and apart
+
+    placed = place_distractors(ds, keep)
+    want, got_pos = [], []
+    for d in ds:
+        k = next((i for i, (x, y) in enumerate(d.candidates) if clear(x, y, d.radius, got_pos)), None)
+        if k is not None:
+            want.append(k)
+            got_pos.append(d.candidates[k])
+    assert [p.candidate for p in placed] == want and len(want) >= 2
+    assert place_distractors(ds, keep, unobstructed=lambda p: False) == ()  # hidden candidates are skipped
