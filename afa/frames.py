@@ -28,17 +28,18 @@ log = logging.getLogger(__name__)
 _FIELDS = ("images", "masks", "proprio", "domain", "split", "rollout", "step", "solved", "object_px", "scene")
 
 
-def _scene(domain: str, r: int) -> Any:
+def _scene(domain: str, task: str, r: int) -> Any:
+    """The scene of evaluation rollout ``r`` of seed 0 (analysis frames use seed 0's scenes for every policy)."""
     from afa.envs.perturb import sample_scene
 
-    return sample_scene(domain, r)
+    return sample_scene(domain, task, 0, r)
 
 
 def _record_rollout(env: Any, rec: dict[str, list[Any]], domain: str, r: int, k: int, max_steps: int) -> None:
     """Run the expert for ``max_steps`` in rollout ``r`` of ``domain``, keeping ``k`` evenly spaced frames."""
     split = "train" if domain == "demo" else "eval"
     env.reset(split, r)
-    scene = None if domain in ("demo", "id") else _scene(domain, r)
+    scene = None if domain in ("demo", "id") else _scene(domain, env.cfg.task, r)
     if scene is not None:
         env.apply_scene(scene)
     scene_json = "{}" if scene is None else json.dumps(scene.to_dict(), sort_keys=True, default=str)

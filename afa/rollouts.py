@@ -74,7 +74,7 @@ class SlotScheduler:
     def scene(self, domain: str, i: int) -> Any:
         from afa.envs.perturb import sample_scene
 
-        return sample_scene(domain, i)
+        return sample_scene(domain, self.task, self.seed, i)
 
     def active(self) -> list[_Slot]:
         return [s for s in self.slots if s.result is not None]
