@@ -5,6 +5,12 @@ Training minimises the squared error between expert actions and ``mean``; at eva
 the Gaussian N(mean, action_std^2) truncated to [-1, 1]^k (or returns the mean with deterministic=True).
 Proprioception is normalised with the training split's statistics, kept as buffers (and in the
 checkpoint's config), so a loaded policy needs nothing else.
+
+Actions are in [-1, 1] in MetaWorld, so by default the tanh mean is the action. Real arms command joint
+targets in their own units: ``set_action_norm`` stores a per-dimension centre and half-range (from the
+training split), the network is trained on ``normalise_action(a)`` in [-1, 1] and ``act`` returns
+``unnormalise_action(...)``. Without it (the default) nothing changes: no extra buffer, no extra
+checkpoint key, so a sim checkpoint is the same file as before.
 """
 
 from __future__ import annotations
@@ -85,6 +91,48 @@ class Policy(nn.Module):
         self.mlp = nn.Sequential(*layers)
         self.register_buffer("proprio_mean", torch.zeros(self.proprio_dim))
         self.register_buffer("proprio_std", torch.ones(self.proprio_dim))
+        # None buffers are left out of state_dict(): a policy without an action norm saves what it always did.
+        self.register_buffer("action_center", None)
+        self.register_buffer("action_scale", None)
+
+    @property
+    def has_action_norm(self) -> bool:
+        return self.action_scale is not None
+
+    def set_action_norm(self, center: Any, scale: Any) -> None:
+        """Act in ``center + scale * [-1, 1]`` per dimension (scale floored at 1e-6); stored as buffers."""
+        center = torch.as_tensor(center, dtype=torch.float32).reshape(-1)
+        scale = torch.as_tensor(scale, dtype=torch.float32).reshape(-1).clamp_min(1e-6)
+        if center.shape != (self.action_dim,) or scale.shape != (self.action_dim,):
+            raise ValueError(
+                f"Policy.set_action_norm: centre and scale must have {self.action_dim} values (action_dim), "
+                f"got {tuple(center.shape)} and {tuple(scale.shape)}"
+            )
+        if not bool(torch.isfinite(center).all() and torch.isfinite(scale).all()):
+            raise ValueError("Policy.set_action_norm: centre and scale must be finite")
+        device = self.proprio_mean.device
+        self.action_center = center.to(device)
+        self.action_scale = scale.to(device)
+
+    def set_action_range(self, low: Any, high: Any) -> None:
+        """Map the per-dimension range [low, high] (the training split's min and max) onto [-1, 1]."""
+        low = torch.as_tensor(low, dtype=torch.float32)
+        high = torch.as_tensor(high, dtype=torch.float32)
+        if bool((high < low).any()):
+            raise ValueError("Policy.set_action_range: high must be >= low in every dimension")
+        self.set_action_norm((high + low) / 2, (high - low) / 2)
+
+    def normalise_action(self, action: torch.Tensor) -> torch.Tensor:
+        """Actions in the robot's units -> the network's [-1, 1] (identity without an action norm)."""
+        if self.action_scale is None:
+            return action
+        return (action - self.action_center) / self.action_scale
+
+    def unnormalise_action(self, action: torch.Tensor) -> torch.Tensor:
+        """The network's [-1, 1] -> actions in the robot's units (identity without an action norm)."""
+        if self.action_scale is None:
+            return action
+        return action * self.action_scale + self.action_center
 
     def set_proprio_stats(self, mean: torch.Tensor, std: torch.Tensor) -> None:
         """Store the training split's proprio mean/std (std floored at 1e-6: constant dims stay finite)."""
@@ -124,18 +172,23 @@ class Policy(nn.Module):
         generator: torch.Generator | None = None,
         deterministic: bool = False,
     ) -> torch.Tensor:
-        """Actions (B, action_dim): a truncated-Gaussian sample in [-1, 1]^k, or the mean if deterministic.
+        """Actions (B, action_dim): a truncated-Gaussian sample in [-1, 1]^k, or the mean if deterministic,
+        mapped to the robot's units when an action norm is set (``unnormalise_action``).
 
         ``generator`` is a CPU torch.Generator (the evaluation seeds it per rollout).
         """
         mean = self.forward(tokens, global_feat, proprio)
         if deterministic:
-            return mean
-        return truncated_normal(mean, self.action_std, -1.0, 1.0, generator=generator)
+            return self.unnormalise_action(mean)
+        return self.unnormalise_action(truncated_normal(mean, self.action_std, -1.0, 1.0, generator=generator))
 
     def model_config(self) -> dict[str, Any]:
         """Plain dict that rebuilds this module's architecture (part of the checkpoint config)."""
         g = self.pooling.grid
+        norm = {}
+        if self.action_scale is not None:
+            norm = {"action_center": [float(v) for v in self.action_center.tolist()],
+                    "action_scale": [float(v) for v in self.action_scale.tolist()]}
         return {
             "pooling": self.pooling.name,
             "pooling_kwargs": self.pooling.extra_kwargs(),
@@ -148,6 +201,7 @@ class Policy(nn.Module):
             "action_std": self.action_std,
             "proprio_mean": [float(v) for v in self.proprio_mean.tolist()],
             "proprio_std": [float(v) for v in self.proprio_std.tolist()],
+            **norm,
         }
 
 
@@ -198,6 +252,8 @@ def load_policy(path: str | os.PathLike, map_location: str | torch.device = "cpu
         hidden=cfg["hidden"],
         action_std=cfg["action_std"],
     )
+    if "action_scale" in cfg:
+        policy.set_action_norm(cfg["action_center"], cfg["action_scale"])
     policy.load_state_dict(ckpt["state_dict"], strict=True)
     policy.to(map_location).eval()
     return policy, cfg

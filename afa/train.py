@@ -248,9 +248,19 @@ class SeedResult:
     curve: list[dict[str, float]]
 
 
+ACTION_NORMS = ("none", "minmax")
+
+
 def fit(data: TrainData, pooling: str, seeds: Sequence[int], cfg: TrainConfig, batched: bool | None = None,
-        progress: bool = True) -> list[SeedResult]:
-    """Train one policy per seed on ``data``; ``batched`` (default: when there are several seeds) stacks them."""
+        progress: bool = True, action_norm: str = "none") -> list[SeedResult]:
+    """Train one policy per seed on ``data``; ``batched`` (default: when there are several seeds) stacks them.
+
+    ``action_norm="minmax"`` maps each action dimension's training-split [min, max] onto the tanh's [-1, 1]
+    (real arms' joint targets); the policies store it and un-normalise in ``act``. "none" (sim) trains on
+    the actions as they are.
+    """
+    if action_norm not in ACTION_NORMS:
+        raise ValueError(f"unknown action_norm {action_norm!r}; allowed: {', '.join(ACTION_NORMS)}")
     if pooling not in list_poolings():
         raise ValueError(f"unknown pooling {pooling!r}; known poolings: {', '.join(list_poolings())}")
     seeds = [int(s) for s in seeds]
@@ -274,10 +284,13 @@ def fit(data: TrainData, pooling: str, seeds: Sequence[int], cfg: TrainConfig, b
     pstd = data.proprio[train_idx].std(0, unbiased=False)
     for p in policies:
         p.set_proprio_stats(pmean, pstd)
+        if action_norm == "minmax":
+            p.set_action_range(data.actions[train_idx].amin(0), data.actions[train_idx].amax(0))
         p.to(device).train()
 
     tokens = data.tokens.to(device) if uses_tokens else None
     gfeat, prop, acts = data.global_feat.to(device), data.proprio.to(device), data.actions.to(device)
+    acts = policies[0].normalise_action(acts)  # the training target, in [-1, 1] (identity for "none")
     train_idx_t = torch.as_tensor(train_idx, device=device)
     samplers = [_Batches(len(train_idx), cfg.batch_size, s) for s in seeds]
     S = len(seeds)
@@ -422,6 +435,7 @@ def train_policies(
     out_dirs: Sequence[str | os.PathLike],
     progress: bool = True,
     batched: bool | None = None,
+    action_norm: str = "none",
 ) -> list[dict[str, Any]]:
     """Train ``pooling`` policies for every seed on one (PVR, task) feature cache; one output folder per seed.
 
@@ -430,6 +444,8 @@ def train_policies(
         pooling: registry key (``pvr``, ``ss``, ``tl``, ``afa``). seeds: one per output folder.
         cfg: TrainConfig. out_dirs: results/policies/{pvr}/{pooling}/{task}/seed{seed}/, same order as seeds.
         batched: stack all seeds in one vmapped model (default: when there are several seeds).
+        action_norm: "none" (sim actions in [-1, 1]) or "minmax" (see ``fit``); recorded in the checkpoint
+            only when it is not "none", together with the demos' ``lerobot`` attribute (names, fps, camera).
     Returns:
         per seed, the checkpoint config (includes the final train/validation losses).
     Raises:
@@ -453,7 +469,7 @@ def train_policies(
                 raise ValueError(f"{features_path} has no local 'tokens'; pooling {pooling!r} needs them")
             probe.check_tokens(int(f["tokens"].shape[1]))
     data = load_training_data(features_path, demos_path, need_tokens=probe.uses_tokens)
-    results = fit(data, pooling, seeds, cfg, batched=batched, progress=progress)
+    results = fit(data, pooling, seeds, cfg, batched=batched, progress=progress, action_norm=action_norm)
     train_idx, val_idx = split_episodes(data.episode, cfg.val_fraction)
     task = data.demos_attrs.get("task") or Path(features_path).stem
     pvr = data.attrs.get("pvr") or Path(features_path).parent.name
@@ -478,6 +494,12 @@ def train_policies(
             "afa_version": afa.__version__,
             "torch_version": str(torch.__version__),
         }
+        if action_norm != "none":
+            config["action_norm"] = action_norm
+        if "lerobot" in data.demos_attrs:  # a dataset imported from LeRobot: what deployment needs
+            import json
+
+            config["lerobot"] = json.loads(data.demos_attrs["lerobot"])
         _write_curve(out, res.curve, f"{pvr} / {pooling} / {task} / seed {res.seed}")
         save_policy(out / "policy.pt", res.policy, config)  # last: its presence means the job finished
         configs.append({**config, **res.policy.model_config()})
