@@ -115,12 +115,17 @@ class Policy(nn.Module):
         self.action_scale = scale.to(device)
 
     def set_action_range(self, low: Any, high: Any) -> None:
-        """Map the per-dimension range [low, high] (the training split's min and max) onto [-1, 1]."""
+        """Map the per-dimension range [low, high] (the training split's min and max) onto [-1, 1].
+
+        A dimension that never moved in training (high == low) gets a half-range of 1 of its units rather
+        than a vanishing one, which would turn any later deviation into an enormous normalised error.
+        """
         low = torch.as_tensor(low, dtype=torch.float32)
         high = torch.as_tensor(high, dtype=torch.float32)
         if bool((high < low).any()):
             raise ValueError("Policy.set_action_range: high must be >= low in every dimension")
-        self.set_action_norm((high + low) / 2, (high - low) / 2)
+        half = (high - low) / 2
+        self.set_action_norm((high + low) / 2, torch.where(half > 0, half, torch.ones_like(half)))
 
     def normalise_action(self, action: torch.Tensor) -> torch.Tensor:
         """Actions in the robot's units -> the network's [-1, 1] (identity without an action norm)."""

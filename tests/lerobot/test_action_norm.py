@@ -36,7 +36,7 @@ def test_action_range_maps_min_max_onto_unit_interval():
     assert torch.isfinite(z).all()
     # reference formula: a = (high + low) / 2 + (high - low) / 2 * z
     zz = torch.tensor([[0.5, -0.25, 0.0]])
-    ref = (high + low) / 2 + (high - low).clamp_min(2e-6) / 2 * zz
+    ref = (high + low) / 2 + torch.tensor([150.0, 0.5, 1.0]) * zz  # a constant dimension gets half-range 1
     assert torch.allclose(p.unnormalise_action(zz), ref)
     with pytest.raises(ValueError, match="action_dim"):
         p.set_action_norm([0.0], [1.0])
