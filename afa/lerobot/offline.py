@@ -136,7 +136,9 @@ def offline_table(csv_paths: Sequence[str | os.PathLike], out_csv: str | os.Path
         "| PVR | pooling | split | MSE | within tol |",
         "|---|---|---|---|---|",
     ]
-    for (pvr, pooling, split), grp in table.groupby(["pvr", "pooling", "split"], sort=True):
+    order = {s: k for k, s in enumerate(SPLIT_LABELS)}  # in-domain before out-of-domain
+    groups = sorted(table.groupby(["pvr", "pooling", "split"]), key=lambda kv: (*kv[0][:2], order.get(kv[0][2], 9)))
+    for (pvr, pooling, split), grp in groups:
         cell = {r.metric: f"{r.iqm:.4g} [{r.ci_low:.4g}, {r.ci_high:.4g}]" for r in grp.itertuples()}
         lines.append(f"| {pvr} | {pooling} | {SPLIT_LABELS.get(split, split)} | {cell['mse']} | {cell['within_tol']} |")
     with atomic_path(out_md) as tmp:

@@ -137,3 +137,86 @@ def attention_figure_policies():
         task=TASKS,
         seed=SEEDS[:1],
     )
+
+
+# ---- Real robots: LeRobot datasets (real_datasets:, README "Real robots") ----------------------------
+from afa.lerobot.source import RealDatasetError, parse_real_datasets
+
+try:
+    # Checks every entry against its dataset's meta/ (keys, camera, fps, episodes) before any job.
+    REAL = {d.name: d for d in parse_real_datasets(config["real_datasets"])}
+except RealDatasetError as err:
+    raise WorkflowError(str(err)) from None
+REAL_EVAL_SPLITS = ("test", "ood")
+
+
+def real_split_name(name, split):
+    """File name of a real dataset's split: {name} (train), {name}-test, {name}-ood."""
+    return name if split == "train" else f"{name}-{split}"
+
+
+def _alternatives(values):
+    # an empty list must match nothing (an empty alternation would match the empty string)
+    return "|".join(re.escape(v) for v in values) or r"(?!x)x"
+
+
+REAL_NAME_RE = _alternatives(REAL)
+REAL_SPLIT_RE = _alternatives(
+    [real_split_name(n, s) for n, d in REAL.items() for s in d.splits()]
+)
+
+
+def real_import_params(wildcards):
+    """The entry and split behind results/demos/{real_split}.h5."""
+    name, _, split = wildcards.real_split.partition("-")
+    return {"entry": REAL[name].to_dict(), "split": split or "train"}
+
+
+def real_policy_paths(wildcards):
+    return [
+        f"results/policies/{wildcards.pvr}/{wildcards.pooling}/{wildcards.real}/seed{s}/policy.pt"
+        for s in SEEDS
+    ]
+
+
+def real_offline_csvs():
+    return [
+        f"results/real/{pvr}/{pooling}/{name}/{split}.csv"
+        for pvr in PVRS
+        for pooling in POOLINGS
+        for name, d in REAL.items()
+        for split in REAL_EVAL_SPLITS
+        if d.episodes(split)
+    ]
+
+
+def real_attention_inputs():
+    """First-seed AFA policies and the held-out splits they are drawn on (none without afa)."""
+    if "afa" not in POOLINGS:
+        return {"policies": [], "demos": [], "features": []}
+    splits = [
+        (n, s) for n, d in REAL.items() for s in REAL_EVAL_SPLITS if d.episodes(s)
+    ]
+    return {
+        "policies": [
+            f"results/policies/{p}/afa/{n}/seed{SEEDS[0]}/policy.pt"
+            for p in PVRS
+            for n in REAL
+        ],
+        "demos": [f"results/demos/{real_split_name(n, s)}.h5" for n, s in splits],
+        "features": [
+            f"results/features/{p}/{real_split_name(n, s)}.h5"
+            for p in PVRS
+            for n, s in splits
+        ],
+    }
+
+
+def real_reports():
+    """Everything the `real` target builds (empty without real_datasets)."""
+    if not real_offline_csvs():
+        return []
+    out = ["reports/table_real_offline.md", "reports/fig_real_offline.pdf"]
+    if real_attention_inputs()["policies"]:
+        out.append("reports/fig_attention_real.pdf")
+    return out

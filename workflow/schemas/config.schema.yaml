@@ -172,3 +172,38 @@ properties:
     default: {}
     properties:
       bootstrap_reps: {description: Stratified-bootstrap resamples of the 95% IQM intervals., type: integer, minimum: 100, default: 2000}
+  real_datasets:
+    description: >-
+      Real-robot LeRobot datasets (format v3.0) to train and evaluate offline on (README "Real robots").
+      Each is imported per split as results/demos/{name}.h5 (train), {name}-test.h5 and {name}-ood.h5;
+      the target `real` builds their offline tables and figures. Checked against meta/ before any job.
+    type: array
+    default: []
+    items:
+      type: object
+      additionalProperties: false
+      required: [name, camera, train_episodes]
+      properties:
+        name: {description: "Pipeline name (file and folder name): letters, digits, '_' and '.'.", type: string, pattern: "^[A-Za-z0-9][A-Za-z0-9_.]*$"}
+        root: {description: Local folder of the dataset (holds meta/info.json); null uses LeRobot's cache of repo_id., type: [string, "null"], default: null}
+        repo_id: {description: "Dataset id (user/name), opened from $HF_LEROBOT_HOME/<repo_id> when root is null.", type: [string, "null"], default: null}
+        camera: {description: "Image feature the policy sees, e.g. observation.images.front.", type: string}
+        state_key: {description: Proprioception feature (1-D float)., type: string, default: observation.state}
+        action_key: {description: Action feature (1-D float; joint targets on an SO-101)., type: string, default: action}
+        fps: {description: Frame rate the entry expects; null takes the dataset's., type: [integer, "null"], minimum: 1, default: null}
+        masks: {description: Read segmentation masks from <root>/afa_masks.h5 (datasets exported by the lerobot_export rule)., type: boolean, default: false}
+        train_episodes: {description: Episode indices that train the policy., type: array, minItems: 1, uniqueItems: true, items: {type: integer, minimum: 0}}
+        test_episodes: {description: Held-out in-domain episode indices (offline evaluation)., type: array, uniqueItems: true, items: {type: integer, minimum: 0}, default: []}
+        ood_episodes: {description: Out-of-domain episode indices (distractors, lighting; offline evaluation)., type: array, uniqueItems: true, items: {type: integer, minimum: 0}, default: []}
+  lerobot:
+    description: LeRobot export of the sim demos and offline evaluation of the real datasets.
+    type: object
+    additionalProperties: false
+    default: {}
+    properties:
+      export_fps: {description: Frame rate recorded in exported sim datasets (MetaWorld's control rate is 80)., type: integer, minimum: 1, default: 80}
+      export_preset: {description: "SVT-AV1 preset of exported videos (LeRobot's default skips small motion between frames: afa/lerobot/export.py).", type: integer, minimum: 0, maximum: 13, default: 8}
+      export_crf: {description: SVT-AV1 quality of exported videos (lower is better)., type: integer, minimum: 0, maximum: 63, default: 20}
+      tolerance: {description: "Offline evaluation: a step is within tolerance when every action dimension is within this many normalised units (the training range is [-1, 1]) of the recorded action.", type: number, exclusiveMinimum: 0, default: 0.1}
+      bootstrap_reps: {description: Stratified-bootstrap resamples of the offline table's intervals., type: integer, minimum: 100, default: 2000}
+      attention_frames: {description: Frames per held-out split in fig_attention_real.pdf., type: integer, minimum: 1, default: 4}

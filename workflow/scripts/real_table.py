@@ -1,0 +1,9 @@
+"""Rule real_table: IQM table of the offline action error and its figure."""
+
+from afa.lerobot.offline import offline_table, plot_offline
+from afa.utils import setup_logging
+
+setup_logging(snakemake.log[0])
+out = snakemake.output
+offline_table(list(snakemake.input), out.table, out.table_md, reps=snakemake.params.reps, seed=0)
+plot_offline(out.table, out.fig)
