@@ -66,3 +66,15 @@ def test_lerobot_export_target(tmp_path):
     res = _dry_run(tmp_path, {"tasks": ["button-press-wall-v3"]}, "lerobot_datasets")
     assert res.returncode == 0, res.stderr[-3000:]
     assert _jobs(res.stdout).get("lerobot_export") == 1
+
+
+def test_config_real_yaml_is_valid_and_follows_the_paper():
+    from afa.config import load_config
+    from afa.lerobot.source import RealDataset
+
+    cfg = load_config(ROOT / "config" / "real.yaml", ROOT / "workflow" / "schemas" / "config.schema.yaml")
+    assert cfg["pvrs"] == ["dinov3"] and cfg["poolings"] == ["pvr", "afa"]
+    entries = [RealDataset.from_dict(e) for e in cfg["real_datasets"]]  # splits disjoint, names valid
+    pick = entries[0]
+    assert len(pick.train_episodes) + len(pick.test_episodes) == 60  # the paper's 60 in-domain demos
+    assert len(pick.ood_episodes) > 0
