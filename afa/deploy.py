@@ -160,7 +160,11 @@ def make_so101(port: str, camera: str, camera_index: int | str, width: int | Non
     from lerobot.robots.so_follower import SO101FollowerConfig
 
     cam = OpenCVCameraConfig(index_or_path=camera_index, fps=fps, width=width, height=height)
-    return make_robot_from_config(SO101FollowerConfig(port=port, id=robot_id, cameras={camera: cam}))
+    try:
+        return make_robot_from_config(SO101FollowerConfig(port=port, id=robot_id, cameras={camera: cam}))
+    except ImportError as err:  # the motor bus SDK is an extra of LeRobot, not needed by the pipeline
+        raise ImportError(f"{err}\nThe SO-101 driver needs LeRobot's feetech extra on the machine wired to the "
+                          'arm: pip install "lerobot[feetech]==0.6.1"') from err
 
 
 def main(argv: list[str] | None = None) -> None:
