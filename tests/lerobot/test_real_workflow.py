@@ -7,20 +7,22 @@ import subprocess
 import sys
 from pathlib import Path
 
+import pytest
 import yaml
 from conftest import entry
 
 ROOT = Path(__file__).resolve().parents[2]
 
 
-def _dry_run(tmp_path: Path, config: dict, *targets: str) -> subprocess.CompletedProcess:
+def _dry_run(tmp_path: Path, config: dict, *targets: str, run: bool = False) -> subprocess.CompletedProcess:
     cfg = tmp_path / "config.yaml"
     cfg.write_text(yaml.safe_dump(config))
+    mode = ["--cores", "2"] if run else ["-n", "--forceall"]
     return subprocess.run(
-        [sys.executable, "-m", "snakemake", "--snakefile", str(ROOT / "Snakefile"), "-n", "--forceall",
+        [sys.executable, "-m", "snakemake", "--snakefile", str(ROOT / "Snakefile"), *mode,
          "--configfile", str(cfg), "--directory", str(tmp_path), *targets],
         cwd=ROOT, env=dict(os.environ, MUJOCO_GL=os.environ.get("MUJOCO_GL", "egl")),
-        capture_output=True, text=True, timeout=180,
+        capture_output=True, text=True, timeout=1200 if run else 180,
     )
 
 
@@ -78,3 +80,20 @@ def test_config_real_yaml_is_valid_and_follows_the_paper():
     pick = entries[0]
     assert len(pick.train_episodes) + len(pick.test_episodes) == 60  # the paper's 60 in-domain demos
     assert len(pick.ood_episodes) > 0
+
+
+@pytest.mark.e2e
+def test_real_target_runs_end_to_end(tiny_so101, tmp_path):
+    """Every real-robot rule for real on the tiny dataset (74 s on 2 cores; 4 min when they are shared)."""
+    config = {**_config(tiny_so101),
+              "features": {"batch_size": 16, "device": "cpu"},
+              "train": {"steps": 20, "batch_size": 16, "lr": 0.003, "warmup_steps": 5, "hidden": [32, 32],
+                        "val_fraction": 0.0, "device": "cpu"},
+              "lerobot": {"bootstrap_reps": 100, "attention_frames": 2}}
+    res = _dry_run(tmp_path, config, "real", run=True)
+    assert res.returncode == 0, (res.stdout[-3000:], res.stderr[-6000:])
+    md = (tmp_path / "reports" / "table_real_offline.md").read_text()
+    assert md.count("| random_vit_t16 |") == 4 and "Not a success rate" in md
+    for name in ("fig_real_offline.pdf", "fig_attention_real.pdf"):
+        assert (tmp_path / "reports" / name).read_bytes().startswith(b"%PDF")
+    assert not list(tmp_path.rglob("*.tmp*"))
