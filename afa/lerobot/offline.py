@@ -169,6 +169,10 @@ def plot_offline(table_csv: str | os.PathLike, out_pdf: str | os.PathLike) -> No
             ax.bar(x, y, width, yerr=np.vstack([y - lo, hi - y]), capsize=2, label=SPLIT_LABELS.get(split, split))
         ax.set_xticks(np.arange(len(methods)), [f"{p}\n+{q}" for p, q in methods], fontsize=7)
         ax.set_ylabel(label, fontsize=8)
+        if metric == "within_tol":
+            ax.set_ylim(0, 1)
+        else:
+            ax.set_ylim(bottom=0)
     axes[0].legend(fontsize=7)
     fig.suptitle("Offline action error on held-out real episodes (IQM over seeds; not a success rate)", fontsize=8)
     fig.tight_layout()
