@@ -50,3 +50,19 @@ def test_export_reads_back_through_lerobot(sim_demos, tmp_path):
     with h5py.File(out / MASKS_FILE, "r") as m:
         np.testing.assert_array_equal(m["masks"][:], masks)
         assert m["index"][:].tolist() == list(range(60)) and m["frame_index"][-1] == 59
+
+
+def test_exported_dataset_imports_back_with_its_masks(sim_demos, tmp_path):
+    from afa.lerobot.importer import import_split
+    from afa.lerobot.source import RealDataset
+
+    out = tmp_path / "button-press-wall-v3"
+    export_demos(sim_demos, out, progress=False)
+    ds = RealDataset(name="bpw", root=str(out), camera=IMAGE_KEY, train_episodes=(0,), fps=80, masks=True)
+    back = tmp_path / "bpw.h5"
+    import_split(ds, "train", back, progress=False)
+    with h5py.File(sim_demos, "r") as a, h5py.File(back, "r") as b:
+        for key in ("masks", "proprio", "actions", "episode", "step"):
+            np.testing.assert_array_equal(b[key][:], a[key][:])
+        err = np.abs(b["images"][:].astype(int) - a["images"][:]).mean()
+        assert err < 4.5, err
