@@ -13,6 +13,7 @@ each atomically (a killed job leaves no file a rerun would trust).
 from __future__ import annotations
 
 import csv
+import json
 import logging
 import math
 import os
@@ -158,12 +159,18 @@ class SeedResult:
     curve: list[dict[str, float]]
 
 
+#: How actions are mapped onto the policy's tanh range: "none" (sim actions are in [-1, 1]) or "minmax" (each
+#: dimension's training-split [min, max] onto [-1, 1]: real arms' joint targets; un-normalised in ``act``).
+ACTION_NORMS = ("none", "minmax")
+
+
 class _Inputs:
     """The training tensors on the device; ``gather`` turns frame indices into model inputs."""
 
-    def __init__(self, data: TrainData, uses_tokens: bool, device: torch.device) -> None:
+    def __init__(self, data: TrainData, uses_tokens: bool, device: torch.device, policy: Policy) -> None:
         self.tokens = data.tokens.to(device) if uses_tokens else None
-        self.g, self.p, self.a = data.global_feat.to(device), data.proprio.to(device), data.actions.to(device)
+        self.g, self.p = data.global_feat.to(device), data.proprio.to(device)
+        self.a = policy.normalise_action(data.actions.to(device))  # the training target (identity for "none")
 
     def gather(self, idx: torch.Tensor) -> tuple[Any, torch.Tensor, torch.Tensor, torch.Tensor]:
         tok = self.tokens[idx].float() if self.tokens is not None else None  # float16 cache -> float32 per batch
@@ -182,7 +189,7 @@ def _val_losses(strategy: Any, inputs: _Inputs, val_idx: np.ndarray, n_seeds: in
 
 
 def _init_policies(data: TrainData, pooling: str, pooling_params: dict[str, Any], seeds: list[int],
-                   cfg: TrainConfig, train_idx: np.ndarray, device: torch.device) -> list[Policy]:
+                   cfg: TrainConfig, train_idx: np.ndarray, device: torch.device, action_norm: str) -> list[Policy]:
     policies = [build_policy(s, pooling, int(data.global_feat.shape[1]), data.grid, pooling_params, cfg,
                              data.proprio.shape[1], data.actions.shape[1]) for s in seeds]  # fmt: skip
     if policies[0].pooling.uses_tokens:
@@ -193,13 +200,20 @@ def _init_policies(data: TrainData, pooling: str, pooling_params: dict[str, Any]
     pstd = data.proprio[train_idx].std(0, unbiased=False)
     for p in policies:
         p.set_proprio_stats(pmean, pstd)
+        if action_norm == "minmax":
+            p.set_action_range(data.actions[train_idx].amin(0), data.actions[train_idx].amax(0))
         p.to(device).train()
     return policies
 
 
 def fit(data: TrainData, pooling: str, seeds: Sequence[int], cfg: TrainConfig, pooling_params: dict[str, Any] | None = None,
-        stacked: bool | None = None, progress: bool = True) -> list[SeedResult]:
-    """Train one policy per seed on ``data``; ``stacked`` (default: several seeds on a GPU) picks the strategy."""
+        stacked: bool | None = None, progress: bool = True, action_norm: str = "none") -> list[SeedResult]:
+    """Train one policy per seed on ``data``; ``stacked`` (default: several seeds on a GPU) picks the strategy.
+
+    ``action_norm`` is one of :data:`ACTION_NORMS`; the policies store it and un-normalise in ``act``.
+    """
+    if action_norm not in ACTION_NORMS:
+        raise ValueError(f"unknown action_norm {action_norm!r}; allowed: {', '.join(ACTION_NORMS)}")
     seeds = [int(s) for s in seeds]
     if not seeds or len(set(seeds)) != len(seeds):
         raise ValueError(f"seeds must be distinct and non-empty, got {seeds}")
@@ -208,8 +222,8 @@ def fit(data: TrainData, pooling: str, seeds: Sequence[int], cfg: TrainConfig, p
     train_idx, val_idx = split_episodes(data.episode, cfg.val_fraction)
     if len(train_idx) == 0:
         raise ValueError("no training frames")
-    policies = _init_policies(data, pooling, dict(pooling_params or {}), seeds, cfg, train_idx, device)
-    inputs = _Inputs(data, policies[0].pooling.uses_tokens, device)
+    policies = _init_policies(data, pooling, dict(pooling_params or {}), seeds, cfg, train_idx, device, action_norm)
+    inputs = _Inputs(data, policies[0].pooling.uses_tokens, device, policies[0])
     strategy = make_strategy(policies, cfg.lr, cfg.weight_decay, stacked)
     train_idx_t = torch.as_tensor(train_idx, device=device)
     samplers = [_Batches(len(train_idx), cfg.batch_size, s) for s in seeds]
@@ -291,6 +305,7 @@ def train_policies(
     pooling_params: dict[str, Any] | None = None,
     progress: bool = True,
     stacked: bool | None = None,
+    action_norm: str = "none",
 ) -> list[dict[str, Any]]:
     """Train ``pooling`` policies for every seed on one (PVR, task) feature cache; one output folder per seed.
 
@@ -300,6 +315,8 @@ def train_policies(
         cfg: TrainConfig. out_dirs: results/policies/{pvr}/{pooling}/{task}/seed{seed}/, same order as seeds.
         pooling_params: the pooling's constructor arguments (config ``pooling_params[pooling]``).
         stacked: stack all seeds in one vmapped model (default: several seeds on a GPU).
+        action_norm: "none" (sim actions in [-1, 1]) or "minmax" (see ``fit``); recorded in the checkpoint
+            only when it is not "none", together with the demos' ``lerobot`` attribute (names, fps, camera).
     Returns:
         per seed, the checkpoint config (includes the final train/validation losses).
     Raises:
@@ -311,7 +328,7 @@ def train_policies(
     pooling_params = dict(pooling_params or {})
     probe = _probe(features_path, pooling, pooling_params)
     data = load_training_data(features_path, demos_path, need_tokens=probe.uses_tokens)
-    results = fit(data, pooling, seeds, cfg, pooling_params, stacked=stacked, progress=progress)
+    results = fit(data, pooling, seeds, cfg, pooling_params, stacked=stacked, progress=progress, action_norm=action_norm)
     train_idx, val_idx = split_episodes(data.episode, cfg.val_fraction)
     task = data.demos_attrs.get("task") or Path(features_path).stem
     pvr = data.attrs.get("pvr") or Path(features_path).parent.name
@@ -333,6 +350,10 @@ def train_policies(
             "afa_version": afa.__version__,
             "torch_version": str(torch.__version__),
         }
+        if action_norm != "none":
+            config["action_norm"] = action_norm
+        if "lerobot" in data.demos_attrs:  # a dataset imported from LeRobot: what deployment needs
+            config["lerobot"] = json.loads(data.demos_attrs["lerobot"])
         _write_curve(out, res.curve, f"{pvr} / {pooling} / {task} / seed {res.seed}")
         save_policy(out / "policy.pt", res.policy, config)  # last: its presence means the job finished
         configs.append({**config, **res.policy.model_config()})

@@ -47,7 +47,7 @@ def _decode(attrs: dict[str, Any]) -> dict[str, Any]:
     a["random_init"] = bool(a.get("random_init", False))
     a["weights_sha256"] = a.get("weights_sha256") or None
     for k in ("embed_dim", "num_prefix_tokens", "num_heads", "image_size"):
-        if k in a:
+        if k in a and not isinstance(a[k], list):
             a[k] = int(a[k])
     return a
 
@@ -125,7 +125,8 @@ def write_attrs(attrs: Any, pvr: Any, source_attrs: Any) -> None:
     attrs["demos_sha"] = demos_sha(src)
     attrs["task"] = str(src.get("task", ""))
     attrs["camera"] = str(src.get("camera", ""))
-    attrs["image_size"] = int(src.get("image_size", 0))
+    size = src.get("image_size", 0)  # an int (square sim renders) or [H, W] (real cameras)
+    attrs["image_size"] = np.asarray(size, dtype=np.int64) if isinstance(size, list | tuple) else int(size)
     attrs["afa_version"] = afa.__version__
 
 
