@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # Installs everything the pipeline and its tests need into ./.venv (idempotent; seconds when done).
 #   - Debian packages: headless GL (EGL via Mesa, OSMesa as fallback), graphviz for `snakemake --dag`,
-#     FFmpeg's libraries (LeRobot's video decoding through torchcodec).
+#     FFmpeg's libraries (LeRobot's video decoding through torchcodec), poppler-utils (pdftotext for a figure test).
 #   - Python packages pinned in tools/requirements.txt, then sam2 (no CUDA build) and afa itself.
 # Re-running is cheap: a stamp records the hash of the requirement files.
 set -euo pipefail
@@ -39,7 +39,7 @@ fi
 STAMP=$VENV/.afa-install-stamp
 
 need_apt=()
-for pkg in libegl1 libgl1-mesa-dri libosmesa6 graphviz ffmpeg; do
+for pkg in libegl1 libgl1-mesa-dri libosmesa6 graphviz ffmpeg poppler-utils; do
   dpkg -s "$pkg" >/dev/null 2>&1 || need_apt+=("$pkg")
 done
 if [ ${#need_apt[@]} -gt 0 ]; then

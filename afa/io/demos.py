@@ -8,6 +8,9 @@ chunk; ``proprio`` float32 (N, 4); ``actions`` float32 (N, 4); ``success`` bool 
 ``camera``, ``image_size``, ``shadows``, ``multisample``, ``n_episodes``, ``n_episodes_requested``,
 ``n_tries``, ``max_steps``, versions, ``config`` (JSON) and ``mask_labels`` (JSON).
 Frame ``t`` of an episode holds the observation before action ``t``; ``success[t]`` is the flag after it.
+Demos imported from a LeRobot dataset (:mod:`afa.lerobot.importer`) use the same layout with images of the
+camera's own (H, W), state/action widths of the arm, no ``success`` and masks only when the dataset has them;
+their attributes add ``source: lerobot``, ``split``, ``fps`` and ``lerobot`` (JSON: keys, fps, camera, episodes).
 """
 
 from __future__ import annotations
@@ -22,7 +25,8 @@ import numpy as np
 from afa.io.common import ArtifactError, open_h5, plain_attrs, rebuild_hint
 
 __all__ = ["RULE", "MASK_LABELS", "FRAME_DATASETS", "create_datasets", "append_episode", "write_index",
-           "read_demos", "read_attrs", "demos_sha", "open_demos"]
+           "create_image_datasets", "write_frame_arrays", "mask_labels_json", "read_demos", "read_attrs",
+           "demos_sha", "open_demos"]
 
 RULE = "demos"
 WHAT = "demonstrations"
@@ -58,13 +62,41 @@ def append_episode(f: Any, ep: dict[str, np.ndarray], episode: int) -> None:
         d[start:] = arr
 
 
+def create_image_datasets(f: Any, n: int, hw: tuple[int, int], masks: bool) -> tuple[Any, Any]:
+    """Fixed-size ``images`` (and ``masks`` if asked) datasets for ``n`` frames of ``hw`` = (H, W) pixels
+    (real cameras need not be square); returns (images, masks or None)."""
+    H, W = int(hw[0]), int(hw[1])
+    img = f.create_dataset("images", (n, H, W, 3), np.uint8, chunks=(1, H, W, 3), compression="gzip", compression_opts=4)
+    msk = f.create_dataset("masks", (n, H, W), np.uint8, chunks=(1, H, W), compression="gzip", compression_opts=4) if masks else None
+    return img, msk
+
+
+def write_frame_arrays(f: Any, proprio: np.ndarray, actions: np.ndarray, episode: np.ndarray, step: np.ndarray,
+                       episode_groups: dict[str, np.ndarray] | None = None) -> None:
+    """The per-frame arrays of a demos file written at once, and the ``episodes`` group (``offsets`` from
+    ``episode``, plus ``episode_groups``)."""
+    f.create_dataset("proprio", data=np.asarray(proprio, np.float32))
+    f.create_dataset("actions", data=np.asarray(actions, np.float32))
+    f.create_dataset("episode", data=np.asarray(episode, np.int32))
+    f.create_dataset("step", data=np.asarray(step, np.int32))
+    counts = np.bincount(episode)
+    eps = f.create_group("episodes")
+    eps.create_dataset("offsets", data=np.concatenate([[0], np.cumsum(counts)]).astype(np.int64))
+    for k, v in (episode_groups or {}).items():
+        eps.create_dataset(k, data=v)
+
+
+def mask_labels_json() -> str:
+    return json.dumps({str(k): v for k, v in MASK_LABELS.items()})
+
+
 def write_index(f: Any, offsets: list[int], layout_index: list[int], layout_seeds: list[int], attrs: dict[str, Any]) -> None:
     """The ``episodes`` group and the file's attributes (``mask_labels`` added here)."""
     eps = f.create_group("episodes")
     eps.create_dataset("offsets", data=np.asarray(offsets, np.int64))
     eps.create_dataset("layout_index", data=np.asarray(layout_index, np.int32))
     eps.create_dataset("layout_seed", data=np.asarray(layout_seeds, np.int64))
-    f.attrs.update({**attrs, "mask_labels": json.dumps({str(k): v for k, v in MASK_LABELS.items()})})
+    f.attrs.update({**attrs, "mask_labels": mask_labels_json()})
 
 
 def open_demos(path: str | os.PathLike):

@@ -34,7 +34,8 @@ from typing import Any
 
 import numpy as np
 
-from afa.io import atomic_path, plain_value, require_file
+from afa.io import atomic_path, plain_attrs, require_file
+from afa.io import demos as demos_file
 from afa.lerobot.source import MASKS_FILE
 
 __all__ = ["export_demos", "IMAGE_KEY", "METAWORLD_FPS"]
@@ -69,7 +70,6 @@ def export_demos(
     Returns:
         Stats: task, repo_id, n_episodes, n_frames, seconds.
     """
-    import h5py
     from lerobot.configs.video import RGBEncoderConfig
     from lerobot.datasets.lerobot_dataset import LeRobotDataset
     from tqdm.auto import tqdm
@@ -78,11 +78,11 @@ def export_demos(
     out_dir = Path(out_dir)
     encoder = {k: v for k, v in (("preset", preset), ("crf", crf)) if v is not None}
     t0 = time.perf_counter()
-    with h5py.File(demos_path, "r") as f:
+    with demos_file.open_demos(demos_path) as f:
         for key in ("images", "proprio", "actions", "episode"):
             if key not in f:
                 raise ValueError(f"{demos_path} has no dataset {key!r}; is it a demos file?")
-        attrs = {k: plain_value(v) for k, v in f.attrs.items()}
+        attrs = plain_attrs(f.attrs)
         task = str(attrs.get("task") or demos_path.stem)
         repo_id = repo_id or f"afa/{task}"
         images = f["images"]

@@ -18,13 +18,13 @@ import json
 import logging
 import os
 import time
-from pathlib import Path
 from typing import Any
 
 import numpy as np
 
 import afa
 from afa.io import atomic_path
+from afa.io import demos as demos_file
 from afa.lerobot.source import MASKS_FILE, RealDataset, check_source
 
 __all__ = ["import_split", "open_lerobot"]
@@ -74,10 +74,7 @@ def import_split(ds: RealDataset, split: str, out_path: str | os.PathLike, progr
     with atomic_path(out_path) as tmp, h5py.File(tmp, "w") as f:
         if ds.masks:
             masks_src = h5py.File(ds.path / MASKS_FILE, "r")
-        img_ds = f.create_dataset("images", (n, H, W, 3), np.uint8, chunks=(1, H, W, 3), compression="gzip",
-                                  compression_opts=4)
-        mask_ds = (f.create_dataset("masks", (n, H, W), np.uint8, chunks=(1, H, W), compression="gzip",
-                                    compression_opts=4) if masks_src is not None else None)
+        img_ds, mask_ds = demos_file.create_image_datasets(f, n, (H, W), masks=masks_src is not None)
         proprio = np.empty((n, P), np.float32)
         actions = np.empty((n, A), np.float32)
         episode = np.empty(n, np.int32)
@@ -104,14 +101,8 @@ def import_split(ds: RealDataset, split: str, out_path: str | os.PathLike, progr
         if mask_ds is not None:
             _copy_masks(masks_src, mask_ds, source_index, (H, W))
             masks_src.close()
-        f.create_dataset("proprio", data=proprio)
-        f.create_dataset("actions", data=actions)
-        f.create_dataset("episode", data=episode)
-        f.create_dataset("step", data=step)
-        counts = np.bincount(episode, minlength=len(episodes))
-        eps = f.create_group("episodes")
-        eps.create_dataset("offsets", data=np.concatenate([[0], np.cumsum(counts)]).astype(np.int64))
-        eps.create_dataset("source_index", data=np.asarray(episodes, np.int64))
+        demos_file.write_frame_arrays(f, proprio, actions, episode, step,
+                                      {"source_index": np.asarray(episodes, np.int64)})  # fmt: skip
         record = {**facts, "name": ds.name, "split": split, "episodes": episodes, "entry": ds.to_dict()}
         f.attrs.update(
             {
@@ -127,7 +118,7 @@ def import_split(ds: RealDataset, split: str, out_path: str | os.PathLike, progr
             }
         )
         if masks_src is not None:
-            f.attrs["mask_labels"] = json.dumps({"0": "scene", "1": "robot", "2": "object"})
+            f.attrs["mask_labels"] = demos_file.mask_labels_json()
     stats = {"name": ds.name, "split": split, "n_episodes": len(episodes), "n_frames": n,
              "seconds": round(time.perf_counter() - t0, 2)}
     log.info("import %s", stats)
@@ -150,10 +141,7 @@ def _copy_masks(src: Any, dst: Any, source_index: np.ndarray, hw: tuple[int, int
 
 def read_record(demos_path: str | os.PathLike) -> dict[str, Any]:
     """The ``lerobot`` attribute of an imported demos file."""
-    import h5py
-
-    with h5py.File(Path(demos_path), "r") as f:
-        if "lerobot" not in f.attrs:
-            raise ValueError(f"{demos_path} was not imported from a LeRobot dataset (no 'lerobot' attribute)")
-        raw = f.attrs["lerobot"]
-    return json.loads(raw.decode() if isinstance(raw, bytes) else raw)
+    attrs = demos_file.read_attrs(demos_path)
+    if "lerobot" not in attrs:
+        raise ValueError(f"{demos_path} was not imported from a LeRobot dataset (no 'lerobot' attribute)")
+    return json.loads(attrs["lerobot"])

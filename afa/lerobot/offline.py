@@ -44,16 +44,15 @@ _COLUMNS = ("dataset", "split", "pvr", "pooling", "seed", "n_frames", "mse", "ms
 
 
 def _load_split(features_path: str | os.PathLike, demos_path: str | os.PathLike, need_tokens: bool):
-    import h5py
+    from afa.io import demos as demos_file
+    from afa.io import features as features_file
 
-    require_file(features_path, "the `real_features` rule")
-    require_file(demos_path, "the `real_import` rule (afa.lerobot.importer)")
-    with h5py.File(features_path, "r") as f, h5py.File(demos_path, "r") as d:
-        if f["global"].shape[0] != d["actions"].shape[0] or not np.array_equal(f["episode"][:], d["episode"][:]):
-            raise ValueError(f"{features_path} does not hold the frames of {demos_path}; rebuild the features")
-        g = torch.from_numpy(f["global"][:].astype(np.float32))
-        tok = torch.from_numpy(f["tokens"][:]) if need_tokens else None
-        return g, tok, torch.from_numpy(d["proprio"][:]), torch.from_numpy(d["actions"][:]), dict(d.attrs)
+    f = features_file.load_features(features_path, tokens=need_tokens, attention=False)
+    d = demos_file.read_demos(demos_path, ("proprio", "actions", "episode"))
+    if len(f) != len(d["actions"]) or not np.array_equal(f.episode, d["episode"]):
+        raise ValueError(f"{features_path} does not hold the frames of {demos_path}; rebuild the features")
+    tok = torch.from_numpy(f.tokens) if need_tokens else None
+    return torch.from_numpy(f.global_feat), tok, torch.from_numpy(d["proprio"]), torch.from_numpy(d["actions"]), d["attrs"]
 
 
 @torch.no_grad()
@@ -192,8 +191,10 @@ def plot_attention_real(policy_paths: Sequence[str | os.PathLike], splits: Seque
             is drawn on the splits whose demos are of its dataset.
         frames_per_split: evenly spaced frames of each split.
     """
-    import h5py
     import matplotlib
+
+    from afa.io import demos as demos_file
+    from afa.io import features as features_file
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
@@ -204,22 +205,24 @@ def plot_attention_real(policy_paths: Sequence[str | os.PathLike], splits: Seque
     rows = []
     for path in policy_paths:
         policy, cfg = load_policy(path)
-        if cfg["pooling"] != "afa":
-            raise ValueError(f"{path} is a {cfg['pooling']!r} policy; the attention figure draws AFA's query")
+        from afa.pooling import get_pooling
+
+        if get_pooling(cfg["pooling"]).attention_source != "query":
+            raise ValueError(f"{path} is a {cfg['pooling']!r} policy; the attention figure draws a learned query (AFA)")
         panels = []
         for label, demos, feats in splits:
-            with h5py.File(require_file(demos, "the `real_import` rule"), "r") as d, \
-                    h5py.File(require_file(feats, "the `real_features` rule"), "r") as f:
-                if d.attrs.get("task") != cfg.get("task") or f.attrs.get("pvr") != cfg.get("pvr"):
-                    continue
-                n = d["images"].shape[0]
-                idx = np.unique(np.linspace(0, n - 1, frames_per_split).round().astype(int))
-                img = d["images"][idx]
-                _, attn = policy(torch.from_numpy(f["tokens"][idx]), torch.from_numpy(f["global"][idx]),
-                                 torch.from_numpy(d["proprio"][idx]), return_attention=True)
-                a = attn.float().mean(dim=1).numpy() if attn.dim() == 3 else attn.float().numpy()  # (B, L)
-                maps = upsample_attention(a, tuple(cfg["grid"]), img.shape[1:3], mode="bilinear")
-                panels += [(f"{label} #{int(i)}", im, m) for i, im, m in zip(idx, img, maps)]
+            d = demos_file.read_demos(demos, ("images", "proprio"))
+            f = features_file.load_features(feats, attention=False)
+            if d["attrs"].get("task") != cfg.get("task") or f.pvr != cfg.get("pvr"):
+                continue
+            n = len(d["images"])
+            idx = np.unique(np.linspace(0, n - 1, frames_per_split).round().astype(int))
+            img = d["images"][idx]
+            _, attn = policy(torch.from_numpy(f.tokens[idx]), torch.from_numpy(f.global_feat[idx]),
+                             torch.from_numpy(d["proprio"][idx]), return_attention=True)
+            a = attn.float().mean(dim=1).numpy() if attn.dim() == 3 else attn.float().numpy()  # (B, L)
+            maps = upsample_attention(a, tuple(cfg["grid"]), img.shape[1:3], mode="bilinear")
+            panels += [(f"{label} #{int(i)}", im, m) for i, im, m in zip(idx, img, maps)]
         if panels:
             rows.append((f"{cfg['pvr']} + AFA\n{cfg['task']} seed {cfg.get('seed')}", panels))
     if not rows:
