@@ -9,6 +9,7 @@ checkpoint's config), so a loaded policy needs nothing else.
 
 from __future__ import annotations
 
+import math
 import os
 from collections.abc import Mapping, Sequence
 from typing import Any
@@ -25,6 +26,25 @@ __all__ = ["Policy", "save_policy", "load_policy", "truncated_normal", "check_fe
 CHECKPOINT_FORMAT = 1
 
 
+def _ndtri_exp(log_p: torch.Tensor) -> torch.Tensor:
+    """z with log Phi(z) = log_p (float64), also where Phi(z) underflows.
+
+    ``ndtri(exp(log_p))`` where that is accurate; below log_p = -680 (z < -36) the asymptotic start
+    z0 = -sqrt(t - log t - log 2 pi), t = -2 log_p, refined by Newton steps on log_ndtr(z) - log_p.
+    """
+    deep = log_p < -680.0
+    z = torch.special.ndtri(torch.exp(log_p.clamp(min=-680.0)))
+    if bool(deep.any()):
+        t = -2.0 * log_p[deep]
+        zd = -torch.sqrt(t - torch.log(t) - math.log(2.0 * math.pi))
+        for _ in range(8):
+            lz = torch.special.log_ndtr(zd)
+            log_pdf = -0.5 * zd * zd - 0.5 * math.log(2.0 * math.pi)
+            zd = zd - (lz - log_p[deep]) / torch.exp(log_pdf - lz)
+        z = torch.where(deep, torch.zeros_like(z).masked_scatter(deep, zd), z)
+    return z
+
+
 def truncated_normal(
     mean: torch.Tensor,
     std: float,
@@ -34,17 +54,29 @@ def truncated_normal(
 ) -> torch.Tensor:
     """Sample N(mean, std^2) truncated to [low, high] elementwise by inverting the CDF (exact, no rejection).
 
-    Computed in float64 so that means far in a tail still sample correctly; the result is clamped to the
-    bounds against the last rounding error and returned in ``mean``'s dtype.
+    Right for any mean, including means many standard deviations outside [low, high]: the inversion runs
+    in float64 on log-CDFs (``log_ndtr``), on the side of the distribution where the interval lies (an
+    interval above the mean is mirrored below it), so nothing underflows to 0 or rounds to 1 (plain
+    ``ndtr`` does below about -8.3 standard deviations). One uniform draw per element from ``generator``:
+    the same generator state gives the same samples. The result is clamped to the bounds against the last
+    rounding error and returned in ``mean``'s dtype.
     """
     if not std > 0:
         raise ValueError(f"truncated_normal: std must be > 0, got {std}")
+    if not low < high:
+        raise ValueError(f"truncated_normal: need low < high, got [{low}, {high}]")
     m = mean.detach().double()
-    a = torch.special.ndtr((low - m) / std)
-    b = torch.special.ndtr((high - m) / std)
+    a, b = (low - m) / std, (high - m) / std  # standardised bounds
+    flip = a > 0  # interval entirely above the mean: sample the mirror image [-b, -a] and negate
+    lo, hi = torch.where(flip, -b, a), torch.where(flip, -a, b)  # now lo <= 0 or lo < hi <= 0
+    log_lo, log_hi = torch.special.log_ndtr(lo), torch.special.log_ndtr(hi)
     u = torch.rand(m.shape, generator=generator, dtype=torch.float64, device="cpu").to(m.device)
-    p = (a + u * (b - a)).clamp(torch.finfo(torch.float64).tiny, 1.0 - torch.finfo(torch.float64).eps)
-    x = m + std * torch.special.ndtri(p)
+    u = u.clamp(min=torch.finfo(torch.float64).tiny)
+    # p = Phi(lo) + u (Phi(hi) - Phi(lo)) = Phi(hi) (r + u (1 - r)), r = Phi(lo) / Phi(hi) in [0, 1]
+    r = torch.exp(log_lo - log_hi)
+    z = _ndtri_exp(log_hi + torch.log(r + u * (1.0 - r)))
+    z = torch.minimum(torch.maximum(z, lo), hi)
+    x = m + std * torch.where(flip, -z, z)
     return x.clamp(low, high).to(mean.dtype)
 
 

@@ -55,6 +55,49 @@ def test_truncated_normal_in_bounds_and_mean(mu):
     assert float(x.double().std()) == pytest.approx(ref_std, rel=0.02)
 
 
+@pytest.mark.parametrize("std", [0.01, 0.1, 0.5, 2.0])
+@pytest.mark.parametrize("mu", [-5.0, -4.0, -3.0, -2.0, -1.5, -1.0, 0.0, 0.7, 1.0, 2.0, 3.0, 5.0])
+def test_truncated_normal_matches_scipy_for_any_mean(mu, std):
+    """KS test and moments against scipy.stats.truncnorm, also for means many std outside [-1, 1]
+    (mu = -5, std = 0.1: the interval starts 40 std above the mean, where plain ndtr rounds to 1)."""
+    from scipy.stats import kstest
+
+    n = 20_000
+    seed = int(1000 * (mu + 10) + 100 * std)
+    x = truncated_normal(torch.full((n,), mu, dtype=torch.float64), std, generator=torch.Generator().manual_seed(seed))
+    assert x.dtype == torch.float64 and torch.all(x >= -1) and torch.all(x <= 1)
+    ref = truncnorm((-1 - mu) / std, (1 - mu) / std, loc=mu, scale=std)
+    assert kstest(x.numpy(), ref.cdf).pvalue > 1e-4
+    ref_mean, ref_std = _truncnorm_moments(mu, std, -1.0, 1.0)
+    assert float(x.mean()) == pytest.approx(ref_mean, abs=5 * ref_std / np.sqrt(n))
+    assert float(x.std()) == pytest.approx(ref_std, rel=0.05)
+
+
+def _truncnorm_moments(mu, std, low, high):
+    """Mean and std of the truncated normal in 50-digit arithmetic (scipy's std loses digits far in a tail)."""
+    import mpmath as mp
+
+    with mp.workdps(50):
+        a, b = mp.mpf(low - mu) / std, mp.mpf(high - mu) / std
+        z = mp.ncdf(-a) - mp.ncdf(-b) if a > 0 else mp.ncdf(b) - mp.ncdf(a)  # no 1 - 1 in the upper tail
+        pa, pb = mp.npdf(a), mp.npdf(b)
+        m1 = (pa - pb) / z
+        var = 1 + (a * pa - b * pb) / z - m1**2
+        return float(mu + std * m1), float(std * mp.sqrt(var))
+
+
+def test_truncated_normal_is_deterministic_per_generator_and_keeps_dtype():
+    mean = torch.linspace(-5, 5, 101)
+    a = truncated_normal(mean, 0.1, generator=torch.Generator().manual_seed(7))
+    b = truncated_normal(mean, 0.1, generator=torch.Generator().manual_seed(7))
+    c = truncated_normal(mean, 0.1, generator=torch.Generator().manual_seed(8))
+    assert torch.equal(a, b) and not torch.equal(a, c) and a.dtype == torch.float32
+    # far outside the interval the samples hug the nearer bound, but are not all equal to it
+    assert torch.all(a[:10] < -0.9) and torch.all(a[-10:] > 0.9) and len(set(a[:10].tolist())) > 1
+    with pytest.raises(ValueError, match="std must be > 0"):
+        truncated_normal(mean, 0.0)
+
+
 def test_act_sampling_and_deterministic():
     p = _policy("afa", action_std=0.2)
     tok, glob, prop = _inputs()
