@@ -1,4 +1,4 @@
-# The paper's full grid: 10 tasks x 15 PVRs x 4 poolings x 5 seeds, 25 demos of <= 175 steps,
+# The paper's full grid: 10 tasks x 14 PVRs x 4 poolings x 5 seeds, 25 demos of <= 175 steps,
 # 80K training steps with batch 128. Run it on a cluster:
 #   snakemake --profile workflow/profiles/slurm --configfile config/paper.yaml
 # (--configfile merges over config.yaml; every key that matters is set here.)
@@ -13,7 +13,10 @@ demos:
   n_episodes: 25
   max_steps: 175
   max_tries_factor: 3
-pvrs: [mae, vc1, dino, ibot, dinov2, vit, clip, mocov2, densecl, swav, vicregl, vfs, vip, r3m, dinov3]
+# The paper's 14 simulation PVRs (Table I: 7 ViTs, 7 ResNet-50s). DINOv3 (`dinov3`) is in the zoo as an
+# addition (the paper uses it on the real robot only); to add it to the grid append it here:
+#   pvrs: [..., r3m, dinov3]
+pvrs: [mae, vc1, dino, ibot, dinov2, vit, clip, mocov2, densecl, swav, vicregl, vfs, vip, r3m]
 poolings: [pvr, ss, tl, afa]
 seeds: [0, 1, 2, 3, 4]
 weights_dir: resources/weights

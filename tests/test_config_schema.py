@@ -50,7 +50,7 @@ def test_shipped_configs_validate(name):
 
 def test_paper_grid_is_the_paper(schema):
     cfg = load_config(ROOT / "config" / "paper.yaml", SCHEMA_PATH)
-    assert len(cfg["tasks"]) == 10 and len(cfg["pvrs"]) == 15 and len(cfg["seeds"]) == 5
+    assert len(cfg["tasks"]) == 10 and len(cfg["pvrs"]) == 14 and len(cfg["seeds"]) == 5
     assert cfg["poolings"] == ["pvr", "ss", "tl", "afa"]
     assert cfg["demos"] == {"n_episodes": 25, "max_steps": 175, "max_tries_factor": 3}
     assert cfg["train"]["steps"] == 80_000

@@ -15,7 +15,7 @@ from afa.pvr.registry import (
     weights_present,
     zoo_table_markdown,
 )
-from afa.pvr.weights import ChecksumError, MissingWeightsError, fetch_weights
+from afa.pvr.weights import ChecksumError, MissingWeightsError, UnsafeCheckpointError, fetch_weights
 
 __all__ = [
     "PVR",
@@ -31,4 +31,5 @@ __all__ = [
     "fetch_weights",
     "ChecksumError",
     "MissingWeightsError",
+    "UnsafeCheckpointError",
 ]

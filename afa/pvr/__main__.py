@@ -10,12 +10,12 @@ import sys
 def _table(weights_dir: str) -> str:
     from afa.pvr import get_spec, list_pvrs, weights_present
 
-    cols = ["name", "architecture", "objective", "data", "source", "licence", "weights"]
+    cols = ["name", "in paper", "architecture", "objective", "data", "source", "licence", "weights"]
     rows = []
     for name in list_pvrs():
         s = get_spec(name)
         present = weights_present(name, weights_dir)
-        rows.append([name, s.arch, s.objective, s.data, s.source, s.licence,
+        rows.append([name, s.in_paper, s.arch, s.objective, s.data, s.source, s.licence,
                      "random init" if present is None else "present" if present else "missing"])
     widths = [max(len(c), *(len(r[i]) for r in rows)) for i, c in enumerate(cols)]
     fmt = "  ".join(f"{{:<{w}}}" for w in widths)

@@ -33,15 +33,33 @@ class PVROutput(NamedTuple):
     attention: torch.Tensor | None  # (B, heads, L) float32, or None for CNNs
 
 
+INTERPOLATIONS = ("bilinear", "bicubic")
+RESIZE_WHEN = ("always", "size_differs")
+SCALE_RULES = ("always", "if_max_above_2")
+
+
 @dataclass(frozen=True)
 class Preprocessing:
     """Everything between the uint8 image and the network's input, in one place.
 
+    Two geometric recipes, both antialiased like torchvision's tensor transforms:
+    - ``resize_short=None``: resize straight to ``size`` (no crop), only when the input size differs;
+    - ``resize_short=N``: torchvision ``Resize(N)`` (shorter side to N, the longer one scaled and
+      truncated) then ``CenterCrop(size)``, as the publisher's evaluation transform does, applied
+      ``always`` or only when the input is not already ``size`` (``resize_when="size_differs"``,
+      R3M's and VIP's own rule).
+
     Attributes:
-        size: (height, width) the network gets; other sizes are resized (bilinear, antialiased).
+        size: (height, width) the network gets.
         mean, std: per-channel normalisation applied after scaling, or None (no normalisation here).
         value_range: 1.0 (scale to [0, 1]) or 255.0 (the network takes 0-255 values, as R3M and VIP
             do: their own forward divides by 255 and normalises, and that step is part of the model).
+        resize_short: shorter side of the resize before the centre crop, or None (plain resize, no crop).
+        interpolation: "bilinear" or "bicubic".
+        resize_when: "always" or "size_differs" (only with ``resize_short``).
+        scale_rule: for networks that scale their own input (``value_range=255``): "always" divide by
+            255 (R3M) or "if_max_above_2" (VIP: only when the batch's maximum exceeds 2).
+        reference: the publisher's transform this follows, in words.
         note: anything the network itself does to its input (for the record).
     """
 
@@ -49,7 +67,47 @@ class Preprocessing:
     mean: tuple[float, float, float] | None = IMAGENET_MEAN
     std: tuple[float, float, float] | None = IMAGENET_STD
     value_range: float = 1.0
+    resize_short: int | None = None
+    interpolation: str = "bilinear"
+    resize_when: str = "size_differs"
+    scale_rule: str = "always"
+    reference: str = ""
     note: str = ""
+
+    def __post_init__(self) -> None:
+        if self.interpolation not in INTERPOLATIONS:
+            raise ValueError(f"Preprocessing: interpolation {self.interpolation!r} not in {INTERPOLATIONS}")
+        if self.resize_when not in RESIZE_WHEN:
+            raise ValueError(f"Preprocessing: resize_when {self.resize_when!r} not in {RESIZE_WHEN}")
+        if self.scale_rule not in SCALE_RULES:
+            raise ValueError(f"Preprocessing: scale_rule {self.scale_rule!r} not in {SCALE_RULES}")
+        if self.value_range not in (1.0, 255.0):
+            raise ValueError(f"Preprocessing: value_range must be 1.0 or 255.0, got {self.value_range}")
+        if self.resize_short is not None and self.resize_short < min(self.size):
+            raise ValueError(f"Preprocessing: resize_short {self.resize_short} is smaller than the crop {self.size}")
+
+    def describe_geometry(self) -> str:
+        if self.resize_short is None:
+            return f"{self.interpolation} resize to {self.size[0]}x{self.size[1]}, antialias, no crop (only when the input size differs)"
+        when = "always" if self.resize_when == "always" else f"only when the input is not {self.size[0]}x{self.size[1]}"
+        return (f"{self.interpolation} Resize({self.resize_short}) (shorter side), antialias, then "
+                f"CenterCrop({self.size[0]}x{self.size[1]}), {when}")
+
+    def geometry(self, x: torch.Tensor) -> torch.Tensor:
+        """Float (B, 3, H, W) -> (B, 3, h, w): the resize (and crop) of this recipe."""
+        H, W = int(x.shape[-2]), int(x.shape[-1])
+        if (H, W) == tuple(self.size) and (self.resize_short is None or self.resize_when == "size_differs"):
+            return x
+        if self.resize_short is None:
+            return F.interpolate(x, size=self.size, mode=self.interpolation, align_corners=False, antialias=True)
+        short, long = (W, H) if W <= H else (H, W)
+        new_short, new_long = self.resize_short, int(self.resize_short * long / short)  # torchvision's rule
+        new_h, new_w = (new_long, new_short) if W <= H else (new_short, new_long)
+        if (new_h, new_w) != (H, W):
+            x = F.interpolate(x, size=(new_h, new_w), mode=self.interpolation, align_corners=False, antialias=True)
+        ch, cw = self.size
+        top, left = int(round((new_h - ch) / 2.0)), int(round((new_w - cw) / 2.0))  # torchvision CenterCrop
+        return x[..., top : top + ch, left : left + cw]
 
     def to_dict(self) -> dict[str, Any]:
         return {
@@ -57,8 +115,13 @@ class Preprocessing:
             "mean": list(self.mean) if self.mean else None,
             "std": list(self.std) if self.std else None,
             "value_range": self.value_range,
-            "resize": "bilinear, antialias, no crop (only when the input size differs)",
+            "resize": self.describe_geometry(),
+            "resize_short": self.resize_short,
+            "interpolation": self.interpolation,
+            "resize_when": self.resize_when,
+            "scale_rule": self.scale_rule if self.value_range == 255.0 else None,
             "channels": "RGB",
+            "reference": self.reference,
             "note": self.note,
         }
 
@@ -126,8 +189,7 @@ class PVR(nn.Module):
         if images.dtype != torch.uint8 or images.ndim != 4 or images.shape[-1] != 3:
             raise ValueError(f"{self.name}: expected uint8 (B, H, W, 3) images, got {images.dtype} {tuple(images.shape)}")
         x = images.to(self.device, non_blocking=True).permute(0, 3, 1, 2).float()  # (B, 3, H, W) in 0..255
-        if tuple(x.shape[-2:]) != tuple(self.prep.size):
-            x = F.interpolate(x, size=self.prep.size, mode="bilinear", align_corners=False, antialias=True)
+        x = self.prep.geometry(x)  # (B, 3, h, w)
         if self.prep.value_range != 255.0:
             x = x / 255.0
         if self.prep.mean is not None:
@@ -194,15 +256,24 @@ class CNNPVR(PVR):
 class ScaledInput(nn.Module):
     """R3M / VIP's own input step: 0-255 in, ``x / 255`` then ImageNet mean/std, then the ResNet.
 
+    ``scale_rule`` is the publisher's: R3M divides always, VIP only when the batch's maximum exceeds 2
+    (so a batch already in [0, 1] passes unscaled).
+
     Kept as part of the network (as in the publishers' ``forward``) so that the PVR's preprocessing
     hands it 0-255 values, as the publisher's code expects. The mean/std buffers are not saved.
     """
 
-    def __init__(self, net: nn.Module) -> None:
+    def __init__(self, net: nn.Module, scale_rule: str = "always") -> None:
         super().__init__()
+        if scale_rule not in SCALE_RULES:
+            raise ValueError(f"ScaledInput: scale_rule {scale_rule!r} not in {SCALE_RULES}")
         self.net = net
+        self.scale_rule = scale_rule
         self.register_buffer("mean", torch.tensor(IMAGENET_MEAN).view(1, 3, 1, 1), persistent=False)
         self.register_buffer("std", torch.tensor(IMAGENET_STD).view(1, 3, 1, 1), persistent=False)
 
     def forward_features(self, x: torch.Tensor) -> torch.Tensor:
-        return self.net.forward_features((x / 255.0 - self.mean) / self.std)
+        # VIP: ``if torch.max(obs) > 2.0: obs = obs / 255.0`` (over the whole batch); R3M: always
+        if self.scale_rule == "always" or bool(x.max() > 2.0):
+            x = x / 255.0
+        return self.net.forward_features((x - self.mean) / self.std)

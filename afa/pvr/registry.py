@@ -43,6 +43,8 @@ class PVRSpec:
         random_init: a random-weight control (no weight file, fixed seed).
         scaled_input: the network takes 0-255 input and normalises itself (R3M, VIP).
         tokens: the token layout, in words.
+        addition: not one of the paper's 14 simulation PVRs (Table I), e.g. DINOv3, which the paper
+            uses only on the real robot; shown as such in the zoo table.
     """
 
     name: str
@@ -61,6 +63,14 @@ class PVRSpec:
     random_init: bool = False
     scaled_input: bool = False
     tokens: str = ""
+    addition: bool = False
+
+    @property
+    def in_paper(self) -> str:
+        """Where the entry stands against the paper's Table I: "Table I", "addition" or "control"."""
+        if self.random_init:
+            return "control"
+        return "addition" if self.addition else "Table I"
 
     def build(self) -> nn.Module:
         """The bare architecture with random weights (seeded: the same weights on every call)."""
@@ -71,7 +81,7 @@ class PVRSpec:
         with torch.random.fork_rng(devices=[]):
             torch.manual_seed(stable_hash("pvr", self.name))
             net = timm.create_model(self.timm_name, pretrained=False, **self.timm_kwargs)
-        return ScaledInput(net) if self.scaled_input else net
+        return ScaledInput(net, self.prep.scale_rule) if self.scaled_input else net
 
 
 _REGISTRY: dict[str, PVRSpec] = {}
@@ -115,6 +125,14 @@ def weights_present(name: str, weights_dir: str | os.PathLike = "resources/weigh
         return False
 
 
+def _cnn_grid(net: nn.Module, size: tuple[int, int]) -> tuple[int, int]:
+    """The final feature map's (h, w) at ``size``, measured (TF-"same" padding rounds up: 240 px -> 8 x 8)."""
+    net.eval()  # BatchNorm in train mode would update the loaded running statistics
+    with torch.no_grad():
+        fmap = net.forward_features(torch.zeros(1, 3, *size))
+    return int(fmap.shape[-2]), int(fmap.shape[-1])
+
+
 def _wrap(spec: PVRSpec, model: nn.Module, random_init: bool, sha: str | None) -> PVR:
     label = spec.label + (" (random init)" if random_init and "(random init)" not in spec.label else "")
     common = dict(random_init=random_init, weights_sha256=sha)
@@ -131,8 +149,7 @@ def _wrap(spec: PVRSpec, model: nn.Module, random_init: bool, sha: str | None) -
             **common,
         )
     net = model.net if isinstance(model, ScaledInput) else model
-    reduction = net.feature_info[-1]["reduction"]
-    grid = (spec.prep.size[0] // reduction, spec.prep.size[1] // reduction)
+    grid = _cnn_grid(net, spec.prep.size)
     return CNNPVR(spec.name, label, model, spec.prep, embed_dim=net.num_features, grid=grid, **common)
 
 
@@ -165,7 +182,7 @@ def create_pvr(
     if not random_init:
         entry = W.manifest_entry(name, manifest)
         path = W.resolve_weights(entry, weights_dir)  # raises before any work
-        sha = W.verify_file(path, entry.sha256)
+        sha = W.verify_file(path, entry.sha256, names=(entry.file,))
         sd = W.read_state_dict(path)
     model = spec.build()
     if sd is not None:
@@ -179,18 +196,22 @@ def create_pvr(
 def zoo_table_markdown(weights_dir: str | os.PathLike | None = None) -> str:
     """The paper's Table I (the PVRs) rendered from the registry, as markdown.
 
+    The "in paper" column says which entries are the paper's 14 ("Table I"), which are additions
+    (e.g. DINOv3) and which are random-weight controls.
+
     Args:
         weights_dir: if given, adds a column saying whether each weight file is present there.
     """
-    cols = ["PVR", "name", "architecture", "objective", "data", "robotics", "source", "licence", "tokens"]
+    cols = ["PVR", "name", "in paper", "architecture", "objective", "data", "robotics", "source", "licence",
+            "tokens", "input"]
     if weights_dir is not None:
         cols.append("weights")
     rows = ["| " + " | ".join(cols) + " |", "|" + "---|" * len(cols)]
     for name in list_pvrs():
         s = get_spec(name)
         label = s.label if not s.random_init or "random init" in s.label else f"{s.label} (random init)"
-        cells = [label, f"`{name}`", s.arch, s.objective, s.data, "yes" if s.robotics else "no", s.source, s.licence,
-                 s.tokens]
+        cells = [label, f"`{name}`", s.in_paper, s.arch, s.objective, s.data, "yes" if s.robotics else "no",
+                 s.source, s.licence, s.tokens, s.prep.describe_geometry()]
         if weights_dir is not None:
             present = weights_present(name, weights_dir)
             cells.append("random init" if present is None else "present" if present else "missing")

@@ -13,7 +13,7 @@ from afa.pvr.registry import _wrap
 
 
 @functools.cache
-def _architecture(timm_name: str, kwargs: str, scaled_input: bool, name: str):
+def _architecture(timm_name: str, kwargs: str, scaled_input: bool, scale_rule: str, name: str):
     return get_spec(name).build()
 
 
@@ -25,14 +25,15 @@ def random_pvr(name: str):
     differ from ``create_pvr(name, pretrained=False)``'s seeded ones, which the tests do not rely on.
     """
     spec = get_spec(name)
-    key = (spec.timm_name, repr(sorted(spec.timm_kwargs.items())), spec.scaled_input)
+    key = _key(name)
     first = next(n for n in _names() if _key(n) == key)
     return _wrap(spec, copy.deepcopy(_architecture(*key, first)), True, None)
 
 
 def _key(name):
     s = get_spec(name)
-    return (s.timm_name, repr(sorted(s.timm_kwargs.items())), s.scaled_input)
+    # the input step (VIP's scale rule differs from R3M's) is part of the built module
+    return (s.timm_name, repr(sorted(s.timm_kwargs.items())), s.scaled_input, s.prep.scale_rule)
 
 
 def _names():

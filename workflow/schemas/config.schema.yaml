@@ -70,7 +70,8 @@ properties:
     items:
       type: string
       enum: [mae, vc1, dino, ibot, dinov2, vit, clip, mocov2, densecl, swav, vicregl, vfs, vip, r3m,
-             dinov3, efficientnet_lite0, random_vit_t16, random_resnet50]
+             dinov3, efficientnet_lite0, efficientnet_lite1, efficientnet_lite2, random_vit_t16,
+             random_resnet50]
     default: [efficientnet_lite0, random_vit_t16]
   poolings:
     description: "Poolings of the PVR's tokens: pvr (global feature), ss (Spatial Softmax), tl (TokenLearner), afa."
