@@ -41,14 +41,14 @@ def test_dry_run_paper_grid_lists_the_full_grid():
         parts = line.split()
         if len(parts) == 2 and parts[1].isdigit():
             counts[parts[0]] = int(parts[1])
-    # 15 PVRs x 4 poolings x 10 tasks x 5 seeds policies; the seeds of a (PVR, pooling, task) are trained
+    # 14 PVRs x 4 poolings x 10 tasks x 5 seeds policies; the seeds of a (PVR, pooling, task) are trained
     # together in one job and evaluated together in one job (one output folder per seed)
-    assert counts["evaluate"] == 15 * 4 * 10
-    assert counts["train"] == 15 * 4 * 10
-    assert counts["features"] == 15 * 10
+    assert counts["evaluate"] == 14 * 4 * 10
+    assert counts["train"] == 14 * 4 * 10
+    assert counts["features"] == 14 * 10
     assert counts["demos"] == 10
     out = res.stdout
-    assert out.count("seed4/rollouts.csv") >= 15 * 4 * 10
+    assert out.count("seed4/rollouts.csv") >= 14 * 4 * 10
 
 
 def test_bad_config_stops_before_any_job():
