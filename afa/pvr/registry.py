@@ -16,6 +16,7 @@ from typing import Any
 import torch
 from torch import nn
 
+from afa.io.common import display_label
 from afa.pvr import weights as W
 from afa.pvr.base import CNNPVR, PVR, Preprocessing, ScaledInput, ViTPVR
 
@@ -209,7 +210,7 @@ def zoo_table_markdown(weights_dir: str | os.PathLike | None = None) -> str:
     rows = ["| " + " | ".join(cols) + " |", "|" + "---|" * len(cols)]
     for name in list_pvrs():
         s = get_spec(name)
-        label = s.label if not s.random_init or "random init" in s.label else f"{s.label} (random init)"
+        label = display_label(s.label, s.random_init)
         cells = [label, f"`{name}`", s.in_paper, s.arch, s.objective, s.data, "yes" if s.robotics else "no",
                  s.source, s.licence, s.tokens, s.prep.describe_geometry()]
         if weights_dir is not None:
