@@ -135,7 +135,7 @@ def _cnn_grid(net: nn.Module, size: tuple[int, int]) -> tuple[int, int]:
 
 
 def _wrap(spec: PVRSpec, model: nn.Module, random_init: bool, sha: str | None) -> PVR:
-    label = spec.label + (" (random init)" if random_init and "(random init)" not in spec.label else "")
+    label = display_label(spec.label, random_init)
     common = dict(random_init=random_init, weights_sha256=sha)
     if spec.family == "vit":
         return ViTPVR(
