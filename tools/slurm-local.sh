@@ -4,7 +4,6 @@
 #
 #   sudo tools/slurm-local.sh start    # installs slurmctld slurmd slurm-client munge if missing, starts them
 #   tools/slurm-local.sh status        # exit 0 when the node is up; prints its pids and `sinfo`
-#   eval "$(tools/slurm-local.sh env)" # SLURM_CONF for sbatch/squeue/snakemake in this shell
 #   sudo tools/slurm-local.sh stop     # cancels its jobs and stops exactly the daemons it started
 #
 # The node is this machine (`hostname -s`) with all its CPUs, 90% of its memory and one `gpu` gres backed by
@@ -13,12 +12,17 @@
 # and the cluster keeps finished jobs visible to squeue for an hour (MinJobAge=3600). EnforcePartLimits=ALL
 # makes a job that asks more CPUs or memory than the node has fail at submission instead of pending forever.
 # Every file it writes (slurm.conf, gres.conf, pid files, logs, spool and state) lives in the state folder,
-# AFA_SLURM_STATE (default: .slurm-local/ in the repository, gitignored). Slurm 22.05 (Debian 12) checked.
+# AFA_SLURM_STATE (default: .slurm-local/ in the repository, gitignored), and /etc/slurm/slurm.conf is a
+# symbolic link to its slurm.conf: the client commands inside a job find the cluster only there (the
+# SLURM executor plugin removes SLURM_* variables, SLURM_CONF included, before it calls srun in a job).
+# An /etc/slurm/slurm.conf that is not that link is never touched: start stops with an error instead.
+# Slurm 22.05 (Debian 12) checked.
 set -euo pipefail
 
 ROOT="$(cd "$(dirname "$0")/.." && pwd)"
 STATE="${AFA_SLURM_STATE:-$ROOT/.slurm-local}"
 CONF="$STATE/slurm.conf"
+ETC_CONF=/etc/slurm/slurm.conf
 NODE="$(hostname -s)"
 MUNGE_SOCKET=/run/munge/munge.socket.2
 PACKAGES=(slurmctld slurmd slurm-client munge)
@@ -94,6 +98,17 @@ EOF
     mv "$CONF.tmp" "$CONF"
 }
 
+link_conf() {
+    if [[ -L $ETC_CONF && "$(readlink "$ETC_CONF")" == "$CONF" ]]; then
+        return 0
+    fi
+    if [[ -e $ETC_CONF || -L $ETC_CONF ]]; then
+        die "$ETC_CONF exists and is not this cluster's (a link to $CONF): this machine has a SLURM setup of its own; use that, or move $ETC_CONF away"
+    fi
+    mkdir -p "$(dirname "$ETC_CONF")"
+    ln -s "$CONF" "$ETC_CONF"
+}
+
 start_munge() {
     if [[ -S $MUNGE_SOCKET ]] && munge -n 2>/dev/null | unmunge >/dev/null 2>&1; then
         return 0 # a munged runs already (ours or the system's): use it
@@ -129,6 +144,7 @@ cmd_start() {
         return 0
     fi
     write_conf
+    link_conf
     start_munge
     export SLURM_CONF="$CONF"
     alive "$STATE/slurmctld.pid" || slurmctld -f "$CONF"
@@ -146,7 +162,7 @@ cmd_start() {
     *) die "node $NODE is '${state:-unreachable}' (logs: $STATE/log/)" ;;
     esac
     SLURM_CONF="$CONF" sinfo >&2
-    log "up; in your shell: export SLURM_CONF=$CONF"
+    log "up ($ETC_CONF -> $CONF)"
 }
 
 cmd_stop() {
@@ -170,6 +186,9 @@ cmd_stop() {
         fi
         rm -f "$pidfile"
     done
+    if [[ -L $ETC_CONF && "$(readlink "$ETC_CONF")" == "$CONF" ]]; then
+        rm -f "$ETC_CONF"
+    fi
 }
 
 cmd_status() {
@@ -192,9 +211,8 @@ case "${1:-}" in
 start) cmd_start ;;
 stop) cmd_stop ;;
 status) cmd_status ;;
-env) echo "export SLURM_CONF=$CONF" ;;
 *)
-    echo "usage: $0 start|stop|status|env   (state folder: $STATE)" >&2
+    echo "usage: $0 start|stop|status   (state folder: $STATE)" >&2
     exit 2
     ;;
 esac

@@ -14,8 +14,11 @@ rule analysis_frames:
         "../envs/afa.yaml"
     threads: 1
     resources:
-        mem_mb=4000,
-        runtime=30,
+        mem_mb=fixed_mem_mb(4000),
+        runtime=fixed_runtime(30),
+        cpus_per_task=CPUS,
+        slurm_partition=CPU_PARTITION,
+        slurm_account=slurm_account(),
     params:
         env=env_params,
         domains=["demo"] + DOMAINS,
@@ -46,9 +49,12 @@ rule attention_metrics:
         "../envs/afa.yaml"
     threads: 1
     resources:
-        mem_mb=4000,
-        runtime=30,
+        mem_mb=METRICS_MEM_MB,
+        runtime=METRICS_RUNTIME,
         gpu=1,
+        cpus_per_task=CPUS,
+        slurm_partition=GPU_PARTITION,
+        slurm_account=slurm_account(),
     params:
         mask_source=config["analysis"]["mask_source"],
         sam2_checkpoint=config["analysis"]["sam2_checkpoint"],
@@ -110,8 +116,11 @@ rule sam2_iou:
         "../envs/afa.yaml"
     threads: 2
     resources:
-        mem_mb=8000,
-        runtime=60,
+        mem_mb=fixed_mem_mb(8000),
+        runtime=fixed_runtime(60),
         gpu=1,
+        cpus_per_task=CPUS,
+        slurm_partition=GPU_PARTITION,
+        slurm_account=slurm_account(),
     script:
         "../scripts/sam2_iou.py"

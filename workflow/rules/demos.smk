@@ -10,8 +10,11 @@ rule demos:
         "../envs/afa.yaml"
     threads: 1
     resources:
-        mem_mb=4000,
-        runtime=60,
+        mem_mb=DEMOS_MEM_MB,
+        runtime=DEMOS_RUNTIME,
+        cpus_per_task=CPUS,
+        slurm_partition=CPU_PARTITION,
+        slurm_account=slurm_account(),
     params:
         env=env_params,
         demos=config["demos"],
@@ -35,8 +38,11 @@ rule fig_scenes:
         "../envs/afa.yaml"
     threads: 1
     resources:
-        mem_mb=4000,
-        runtime=20,
+        mem_mb=fixed_mem_mb(4000),
+        runtime=fixed_runtime(20),
+        cpus_per_task=CPUS,
+        slurm_partition=CPU_PARTITION,
+        slurm_account=slurm_account(),
     params:
         env=ENV,
         tasks=TASKS,
@@ -58,7 +64,10 @@ rule textures:
         "../envs/afa.yaml"
     threads: 1
     resources:
-        mem_mb=2000,
-        runtime=10,
+        mem_mb=fixed_mem_mb(2000),
+        runtime=fixed_runtime(10),
+        cpus_per_task=CPUS,
+        slurm_partition=CPU_PARTITION,
+        slurm_account=slurm_account(),
     script:
         "../scripts/textures.py"

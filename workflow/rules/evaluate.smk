@@ -33,9 +33,12 @@ rule evaluate:
         "../envs/afa.yaml"
     threads: 1
     resources:
-        mem_mb=6000,
-        runtime=240,
+        mem_mb=EVAL_MEM_MB,
+        runtime=EVAL_RUNTIME,
         gpu=1,
+        cpus_per_task=CPUS,
+        slurm_partition=GPU_PARTITION,
+        slurm_account=slurm_account(),
     params:
         env=env_params,
         evaluate=config["evaluate"],

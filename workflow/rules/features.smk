@@ -13,9 +13,12 @@ rule features:
         "../envs/afa.yaml"
     threads: 2
     resources:
-        mem_mb=8000,
-        runtime=60,
+        mem_mb=FEATURES_MEM_MB,
+        runtime=FEATURES_RUNTIME,
         gpu=1,
+        cpus_per_task=CPUS,
+        slurm_partition=GPU_PARTITION,
+        slurm_account=slurm_account(),
     params:
         weights_dir=config["weights_dir"],
         batch_size=config["features"]["batch_size"],

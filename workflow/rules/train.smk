@@ -22,9 +22,12 @@ if config["train"]["multi_seed"]:
             "../envs/afa.yaml"
         threads: 1
         resources:
-            mem_mb=8000,
-            runtime=240,
+            mem_mb=TRAIN_MEM_MB,
+            runtime=TRAIN_RUNTIME,
             gpu=1,
+            cpus_per_task=CPUS,
+            slurm_partition=GPU_PARTITION,
+            slurm_account=slurm_account(),
         params:
             seeds=SEEDS,
             train=config["train"],
@@ -51,9 +54,12 @@ else:
             "../envs/afa.yaml"
         threads: 1
         resources:
-            mem_mb=8000,
-            runtime=120,
+            mem_mb=TRAIN_MEM_MB,
+            runtime=TRAIN_RUNTIME,
             gpu=1,
+            cpus_per_task=CPUS,
+            slurm_partition=GPU_PARTITION,
+            slurm_account=slurm_account(),
         params:
             seeds=lambda wc: [int(wc.seed)],
             train=config["train"],

@@ -172,3 +172,28 @@ properties:
     default: {}
     properties:
       bootstrap_reps: {description: Stratified-bootstrap resamples of the 95% IQM intervals., type: integer, minimum: 100, default: 2000}
+  cluster:
+    description: >-
+      Where jobs go on a SLURM cluster, and the most any one job may ask for (workflow/rules/resources.smk).
+      Used by the resources of every rule, so the caps hold on a local run too. The SLURM profile sets this
+      section (workflow/profiles/slurm/config.yaml, `config:`); numbers may come as digit strings, which is
+      how Snakemake passes nested --config values.
+    type: object
+    additionalProperties: false
+    default: {}
+    properties:
+      cpu_partition: {description: SLURM partition of the jobs that need no GPU., type: string, default: cpu}
+      gpu_partition: {description: "SLURM partition of the jobs that ask for a GPU (features, train, evaluate, attention metrics, SAM2).", type: string, default: gpu}
+      account: {description: "SLURM account charged for every job; null submits without one (clusters without accounting).", type: [string, "null"], default: null}
+      max_cpus:
+        description: "Most CPUs one job asks for (the CPUs of your smallest node); null: no cap."
+        anyOf: [{type: integer, minimum: 1}, {type: string, pattern: "^[1-9][0-9]*$"}, {type: "null"}]
+        default: null
+      max_mem_mb:
+        description: "Most memory in MB one job asks for (below the RealMemory of your smallest node); null: no cap."
+        anyOf: [{type: integer, minimum: 100}, {type: string, pattern: "^[1-9][0-9]{2,}$"}, {type: "null"}]
+        default: null
+      max_runtime:
+        description: "Most minutes one job asks for (your partitions' MaxTime); null: no cap."
+        anyOf: [{type: integer, minimum: 1}, {type: string, pattern: "^[1-9][0-9]*$"}, {type: "null"}]
+        default: null

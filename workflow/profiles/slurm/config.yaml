@@ -1,44 +1,38 @@
-# SLURM cluster with GPUs, through Snakemake's SLURM executor plugin
-# (pip install snakemake-executor-plugin-slurm; installed by tools/install.sh):
-#   snakemake --profile workflow/profiles/slurm --configfile config/paper.yaml reports/fig_results.pdf
-# Set your account/partition below or with --default-resources slurm_account=... slurm_partition=...
+# SLURM cluster, through Snakemake's SLURM executor plugin (snakemake-executor-plugin-slurm, installed by
+# tools/install.sh):
+#   snakemake --profile workflow/profiles/slurm --configfile config/paper.yaml
+# What you set for your cluster is the `cluster=` line below, and only there: the partitions, the account
+# (add `account: NAME`; without it jobs go without -A) and the size of your smallest node, to which every
+# job's request is capped (add `max_cpus: N, max_mem_mb: MB, max_runtime: MINUTES`; see
+# workflow/rules/resources.smk and the `cluster` section of workflow/schemas/config.schema.yaml).
+# --config on the command line replaces this line: put other config keys in a --configfile instead.
+config:
+  - "cluster={cpu_partition: cpu, gpu_partition: gpu}"
 executor: slurm
 jobs: 200
+# Job status without an accounting database: `squeue` sees finished jobs for MinJobAge seconds (set it to
+# >= 3600 in slurm.conf; the plugin falls back to sacct below 120 s). With slurmdbd, `sacct` is the more
+# robust choice (it keeps every job): change this to sacct.
+slurm-status-command: squeue
+# first status poll after 5 s instead of the plugin's 40 s (the dead time at start and at shutdown)
+slurm-init-seconds-before-status-checks: 5
 latency-wait: 60
+# a job killed by SLURM (node failure, scancel, time or memory limit) is resubmitted once, with more memory
+# and minutes (workflow/rules/resources.smk)
 retries: 1
 printshellcmds: true
 show-failed-logs: true
 rerun-incomplete: true
-default-resources:
-  mem_mb: 4000
-  runtime: 30
-  slurm_partition: gpu
-# GPU rules: features, train, evaluate, attention_metrics declare gpu=1 in the rules; CPU-only stages
-# (demos, frames, reports) override it here so they never hold a GPU.
-set-resources:
-  demos:
-    gpu: 0
-    slurm_partition: cpu
-    cpus_per_task: 2
-  analysis_frames:
-    gpu: 0
-    slurm_partition: cpu
-  fig_scenes:
-    gpu: 0
-    slurm_partition: cpu
-  features:
-    cpus_per_task: 8
-    mem_mb: 32000
-  train:
-    cpus_per_task: 4
-  evaluate:
-    cpus_per_task: 8
-    mem_mb: 16000
-# The grid's many short jobs: group each task's evaluations and metric jobs per PVR so one allocation
-# runs several (one GPU, eight CPUs, eight concurrent jobs).
+rerun-triggers: [mtime, params, input, code]
+# The grid's many short jobs: the evaluations and attention metrics of every (PVR, pooling, task) form
+# the group `assess`, and eight of them share one allocation, run one after another on its one GPU (the
+# `gpu` resource is local to a group job, and one GPU is the most a group job asks for).
 groups:
-  evaluate: eval_group
-  attention_metrics: metrics_group
+  evaluate: assess
+  attention_metrics: assess
 group-components:
-  eval_group: 8
-  metrics_group: 16
+  assess: 8
+set-resource-scopes:
+  gpu: local
+resources:
+  gpu: 1
