@@ -90,17 +90,18 @@ def main() -> None:
     p.add_argument("--max-steps", type=int, default=40)
     p.add_argument("--threads", type=int, default=1, help="torch threads (Snakemake gives an eval job 1)")
     p.add_argument("--skip-reference", action="store_true")
+    p.add_argument("--device", default="cpu", help="PVR and policy device (cpu, cuda, cuda:N)")
     a = p.parse_args()
     warnings.filterwarnings("ignore")
     torch.set_num_threads(a.threads)
 
     t0 = time.perf_counter()
-    pvr = create_pvr(a.pvr)
+    pvr = create_pvr(a.pvr, device=a.device)
     t_pvr_create = time.perf_counter() - t0
     torch.manual_seed(0)
-    policy = Policy(create_pooling(a.pooling, pvr.embed_dim, pvr.grid)).eval()
+    policy = Policy(create_pooling(a.pooling, pvr.embed_dim, pvr.grid)).eval().to(a.device)
     env_cfg = EnvConfig(a.task, image_size=a.size, shadows=bool(a.shadows))
-    cfg = EvalConfig(n_rollouts=a.rollouts, max_steps=a.max_steps, n_envs=a.n_envs)
+    cfg = EvalConfig(n_rollouts=a.rollouts, max_steps=a.max_steps, n_envs=a.n_envs, device=a.device)
     print(f"# {a.pvr} + {a.pooling}, {a.task}, {a.size}px, shadows={bool(a.shadows)}, torch threads={a.threads}, "
           f"{len(cfg.domains)} domains x {a.rollouts} rollouts x {a.max_steps} steps; PVR built in {t_pvr_create:.1f} s")  # fmt: skip
 

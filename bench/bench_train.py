@@ -28,7 +28,8 @@ import torch
 
 from afa.train import TrainConfig, TrainData, fit, load_training_data, train_policies
 
-SIZES = {"vitb": (768, (14, 14)), "effnet": (1280, (7, 7))}  # ViT-B/16 and EfficientNet-Lite0 maps
+# ViT-B/16, EfficientNet-Lite0 and ResNet-50 token maps at 224 px
+SIZES = {"vitb": (768, (14, 14)), "effnet": (1280, (7, 7)), "r50": (2048, (7, 7))}
 SEEDS = [0, 1, 2, 3, 4]
 
 
@@ -76,7 +77,8 @@ _PROC_CODE = (
 
 
 def bench_one(feat: Path, demos: Path, mem: TrainData, pooling: str, cfg: TrainConfig, args, tmp: Path) -> dict:
-    fit(mem, pooling, [0], TrainConfig(steps=2, warmup_steps=0, batch_size=128), progress=False)  # warm-up
+    warm = TrainConfig(steps=2, warmup_steps=0, batch_size=128, device=cfg.device)
+    fit(mem, pooling, [0], warm, progress=False)  # warm-up
     t = time.perf_counter()
     fit(mem, pooling, [0], cfg, progress=False)
     t_mem = time.perf_counter() - t
@@ -113,12 +115,14 @@ def main() -> None:
     ap.add_argument("--frames", type=int, default=500)
     ap.add_argument("--threads", type=int, default=2)
     ap.add_argument("--poolings", default="pvr,ss,tl,afa")
-    ap.add_argument("--sizes", default=",".join(SIZES))
+    ap.add_argument("--sizes", default="vitb,effnet")
     ap.add_argument("--skip-processes", action="store_true", help="skip the one-process-per-seed runs")
+    ap.add_argument("--device", default="cpu", help="training device (cpu, cuda, cuda:N)")
     args = ap.parse_args()
     torch.set_num_threads(args.threads)
-    cfg = TrainConfig(steps=args.steps, batch_size=128, warmup_steps=0, eval_every=args.steps, val_fraction=0.1)
-    print(f"torch {torch.__version__}, {args.threads} threads, batch 128, {args.steps} steps, {args.frames} frames")
+    cfg = TrainConfig(steps=args.steps, batch_size=128, warmup_steps=0, eval_every=args.steps, val_fraction=0.1,
+                      device=args.device)
+    print(f"torch {torch.__version__}, {args.device}, {args.threads} threads, batch 128, {args.steps} steps, {args.frames} frames")
     print("| size | pooling | steps/s memory | steps/s cache (incl. load) | load s | ratio | "
           "loop share of cache run | 5 seeds stacked s | 5 seeds in-process loop s | 5 processes s | "
           "speedup stacked vs processes |")
