@@ -75,6 +75,7 @@ def local_run(tmp_path_factory) -> Path:
 
 
 def _start_slurm_run(workdir: Path, *targets: str) -> tuple[subprocess.Popen, Path]:
+    workdir.mkdir(parents=True, exist_ok=True)
     log = workdir / "snakemake.log"
     proc = subprocess.Popen(
         [*SNAKEMAKE, "--profile", str(PROFILE), "--configfile", str(TINY), "--config", _node_caps(),
@@ -215,10 +216,10 @@ def _wait_until_done(run_id: str, job: str, timeout: float = 300) -> str:
     return state
 
 
-def _dry_run(workdir: Path, target: str) -> str:
+def _dry_run(workdir: Path, target: str, *args: str) -> str:
     res = subprocess.run(
         [*SNAKEMAKE, "-n", "--profile", str(PROFILE), "--configfile", str(TINY), "--config", _node_caps(),
-         "--directory", str(workdir), target],
+         "--directory", str(workdir), target, *args],
         capture_output=True, text=True, env=_env(), timeout=300,
     )  # fmt: skip
     assert res.returncode == 0, res.stderr[-3000:]
@@ -227,7 +228,8 @@ def _dry_run(workdir: Path, target: str) -> str:
 
 def test_killed_snakemake_then_killed_job_leaves_nothing_the_next_run_trusts(cluster, tmp_path):
     """SIGKILL Snakemake while its demos job writes, then scancel the orphaned job (what the README says
-    to do): no demos file exists under its real name, the next run schedules the job and completes it."""
+    to do): no demos file exists under its real name; after `--unlock` (the killed process left its lock)
+    the next run schedules the job and completes it."""
     target = f"results/demos/{TASK}.h5"
     run_id, job = _kill_snakemake_while(tmp_path, target, "demos")
     time.sleep(5)  # the orphan writes its episodes to a temporary file meanwhile
@@ -235,6 +237,7 @@ def test_killed_snakemake_then_killed_job_leaves_nothing_the_next_run_trusts(clu
     assert _wait_until_done(run_id, job) == "CANCELLED"
     assert not (tmp_path / target).exists()
     assert "rule demos:" in _dry_run(tmp_path, target)
+    _dry_run(tmp_path, target, "--unlock")
     proc, log = _start_slurm_run(tmp_path, target)
     assert proc.wait(timeout=900) == 0, log.read_text()[-4000:]
     assert (tmp_path / target).stat().st_size > 0
