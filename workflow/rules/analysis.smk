@@ -14,8 +14,11 @@ rule analysis_frames:
         "../envs/afa.yaml"
     threads: 1
     resources:
-        mem_mb=4000,
-        runtime=30,
+        mem_mb=fixed_mem_mb(4000),
+        runtime=fixed_runtime(30),
+        cpus_per_task=CPUS,
+        slurm_partition=CPU_PARTITION,
+        slurm_account=slurm_account(),
     params:
         env=env_params,
         domains=["demo"] + DOMAINS,
@@ -41,9 +44,12 @@ rule frame_features:
         "../envs/afa.yaml"
     threads: 2
     resources:
-        mem_mb=4000,
-        runtime=30,
+        mem_mb=fixed_mem_mb(4000),
+        runtime=fixed_runtime(30),
         gpu=1,
+        cpus_per_task=CPUS,
+        slurm_partition=GPU_PARTITION,
+        slurm_account=slurm_account(),
     params:
         weights_dir=config["weights_dir"],
         batch_size=config["features"]["batch_size"],
@@ -67,8 +73,11 @@ rule masks:
         "../envs/afa.yaml"
     threads: 2
     resources:
-        mem_mb=8000,
-        runtime=60,
+        mem_mb=fixed_mem_mb(8000),
+        runtime=fixed_runtime(60),
+        cpus_per_task=CPUS,
+        slurm_partition=CPU_PARTITION,
+        slurm_account=slurm_account(),
     script:
         "../scripts/masks.py"
 
@@ -90,8 +99,11 @@ rule attention_metrics:
         "../envs/afa.yaml"
     threads: 1
     resources:
-        mem_mb=4000,
-        runtime=30,
+        mem_mb=METRICS_MEM_MB,
+        runtime=METRICS_RUNTIME,
+        cpus_per_task=CPUS,
+        slurm_partition=CPU_PARTITION,
+        slurm_account=slurm_account(),
     script:
         "../scripts/attention_metrics.py"
 
@@ -148,7 +160,10 @@ rule sam2_iou:
         "../envs/afa.yaml"
     threads: 1
     resources:
-        mem_mb=2000,
-        runtime=10,
+        mem_mb=fixed_mem_mb(2000),
+        runtime=fixed_runtime(10),
+        cpus_per_task=CPUS,
+        slurm_partition=CPU_PARTITION,
+        slurm_account=slurm_account(),
     script:
         "../scripts/sam2_iou.py"

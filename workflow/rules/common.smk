@@ -178,7 +178,7 @@ def metrics_policies(wildcards):
 
 
 def final_targets():
-    """What `rule all` builds: the reports, plus the SAM2 IoU table when a SAM2 checkpoint is configured."""
+    """The default target's inputs: the reports, plus the SAM2 IoU table when a SAM2 checkpoint is configured."""
     targets = [
         "reports/fig_results.pdf",
         "reports/table_success.md",
