@@ -22,7 +22,12 @@ _MAX_FEATURE_FRAME_BYTES = 257 * 768 * 2 + 768 * 4 + 12 * 257 * 2
 # seconds per unit of work at the CPU rates above, with a 1.5x margin
 _S_PER_DEMO_FRAME = 1.5 / 14
 _S_PER_FEATURE_FRAME = 1.5 / 6
-_S_PER_TRAIN_STEP = {"global": 1.5 / 190, "ss": 1.5 / 10, "tl": 1.5 / 4.3, "afa": 1.5 / 9}
+_S_PER_TRAIN_STEP = {
+    "global": 1.5 / 190,
+    "ss": 1.5 / 10,
+    "tl": 1.5 / 4.3,
+    "afa": 1.5 / 9,
+}
 _S_PER_ENV_STEP = 1.5 / 6
 
 
