@@ -4,7 +4,19 @@ Success of a run (one policy: PVR, pooling, task, seed) in a domain is the fract
 succeeded (a rollout that raised in the simulator counts as a failure). Per (PVR, pooling, domain) the
 runs form a (seeds x tasks) matrix; the table reports its interquartile mean with a 95% stratified
 bootstrap interval (runs resampled within each task, ``afa.stats``), as in the paper and rliable.
-Domains: ``id``, ``ood`` (lighting and texture rollouts together), ``lighting``, ``texture``.
+Domains: ``id``, ``ood`` (the paper's OOD: lighting and texture rollouts together), each evaluated family
+(``lighting``, ``texture``, ``distractors``, ``camera``, ``combined``) and ``all_ood`` (every non-``id``
+family evaluated, pooled; written only when it differs from ``ood``).
+
+The claim the paper makes is a difference: AFA minus the raw PVR (pooling ``afa`` minus pooling ``global``,
+same PVR). Both policies of a (task, seed) meet the same scenes at the same rollout index, so the difference
+is paired per run: ``D[seed, task] = success_afa - success_global``. The paired table reports the **mean** of
+``D`` (not its IQM: the IQM of the differences is not the difference of IQMs, and the mean of paired
+differences is exactly the difference of the two policies' mean success, so the number reads as "points
+gained"), with a 95% stratified bootstrap over seeds within tasks (the same seeds drawn for both policies),
+and the OOD gain ratio ``mean_afa / mean_global`` (the paper's "up to 3x") with its interval from the same
+draws. The averages table gives the paper's averages over PVRs (mean over the pre-trained, non-random-init
+PVRs of each PVR's mean success, per pooling and domain), with intervals from the same bootstrap run per PVR.
 """
 
 from __future__ import annotations
@@ -24,6 +36,11 @@ from afa.utils import stable_hash
 
 __all__ = [
     "AGG_DOMAINS",
+    "ALL_OOD",
+    "PAIRED_COLUMNS",
+    "AVERAGE_COLUMNS",
+    "agg_domains",
+    "paired_bootstrap",
     "pooling_label",
     "TABLE_COLUMNS",
     "PER_TASK_COLUMNS",
@@ -36,14 +53,35 @@ __all__ = [
 
 log = logging.getLogger(__name__)
 
-#: Aggregated domain -> the rollout domains it pools.
+#: Aggregated domain -> the rollout domains it pools ("ood" is the paper's definition).
 AGG_DOMAINS: dict[str, tuple[str, ...]] = {
     "id": ("id",),
     "ood": ("lighting", "texture"),
     "lighting": ("lighting",),
     "texture": ("texture",),
+    "distractors": ("distractors",),
+    "camera": ("camera",),
+    "combined": ("combined",),
 }
-DOMAIN_LABELS = {"id": "ID", "ood": "OOD", "lighting": "Lighting", "texture": "Texture"}
+#: The aggregated domain that pools every evaluated non-``id`` family (see :func:`agg_domains`).
+ALL_OOD = "all_ood"
+DOMAIN_LABELS = {"id": "ID", "ood": "OOD", "lighting": "Lighting", "texture": "Texture", "distractors": "Distractors",
+                 "camera": "Camera", "combined": "Combined", ALL_OOD: "All OOD"}  # fmt: skip
+#: The paired comparison: the pooling whose gain is measured, and its baseline (the raw PVR).
+TREATMENT, BASELINE = "afa", "global"
+PAIRED_COLUMNS = (
+    "pvr", "label", "random_init", "domain", "afa", "raw", "diff", "ci_low", "ci_high", "ratio", "ratio_low",
+    "ratio_high", "n_pvrs", "n_runs", "n_tasks",
+)  # fmt: skip
+AVERAGE_COLUMNS = ("pooling", "label", "domain", "n_pvrs", "pvrs", "mean", "ci_low", "ci_high", "n_runs", "n_tasks")
+#: The ``pvr`` value of the paired rows that average over the pre-trained PVRs.
+MEAN_PVRS = "mean_pretrained"
+INTERVALS_NOTE = (
+    "Intervals: 95% percentile stratified bootstrap, seeds resampled with replacement within each task "
+    "(and within each PVR for averages over PVRs). They cover the run-to-run variation at these tasks, PVRs "
+    "and rollout counts: training seed, and the scenes and action noise drawn with it. They do not cover "
+    "the choice of tasks or of PVRs, nor the finite number of rollouts per run beyond what the seeds show."
+)
 TABLE_COLUMNS = ("pvr", "label", "random_init", "pooling", "domain", "iqm", "ci_low", "ci_high", "n_runs", "n_tasks")
 PER_TASK_COLUMNS = (
     "pvr", "label", "random_init", "pooling", "domain", "task", "iqm", "mean", "std", "n_seeds", "n_rollouts",
@@ -76,6 +114,66 @@ def _pooling_order(values: Sequence[str]) -> list[str]:
 
     seen = list(dict.fromkeys(values))
     return sorted(seen, key=lambda p: (get_pooling(p).paper_order, seen.index(p)))
+
+
+def agg_domains(present: Sequence[str]) -> dict[str, tuple[str, ...]]:
+    """The aggregated domains computable from the rollout domains ``present``, in table order.
+
+    ``all_ood`` pools every present domain other than ``id``; it is left out when that is just ``ood``.
+    """
+    have = set(present)
+    out = {d: parts for d, parts in AGG_DOMAINS.items() if set(parts) <= have}
+    ood_all = tuple(d for d in dict.fromkeys(present) if d != "id")
+    if ood_all and set(ood_all) != set(AGG_DOMAINS["ood"]):
+        out[ALL_OOD] = tuple(sorted(ood_all))
+    return out
+
+
+def paired_bootstrap(
+    treated: Sequence[np.ndarray], baseline: Sequence[np.ndarray], reps: int = 2000, seed: int = 0,
+    alpha: float = 0.05,
+) -> dict[str, float]:  # fmt: skip
+    """Mean success of two policies, their paired difference and ratio, with stratified-bootstrap intervals.
+
+    Each block is one PVR's (seeds x tasks) success matrix of the treated and the baseline pooling, the
+    same (seed, task) in the same cell. The statistic of a side is the mean over blocks of each block's
+    mean (every PVR weighs the same). Each replicate resamples the seeds of each (block, task) with
+    replacement and applies the **same** draw to both sides, which keeps the pairing.
+
+    Returns:
+        ``dict(treated, baseline, diff, ci_low, ci_high, ratio, ratio_low, ratio_high, base_low,
+        base_high, treated_low, treated_high)``; the ratio is NaN where the baseline's mean is 0 (replicates
+        with a zero baseline are left out of its interval).
+    """
+    if len(treated) != len(baseline) or not treated:
+        raise ValueError("paired_bootstrap needs one baseline matrix per treated matrix, at least one")
+    rng = np.random.default_rng(seed)
+    t_reps = np.zeros(reps)
+    b_reps = np.zeros(reps)
+    t_hat = b_hat = 0.0
+    for a, b in zip(treated, baseline):
+        a, b = stats.as_score_matrix(a), stats.as_score_matrix(b)
+        if a.shape != b.shape:
+            raise ValueError(f"paired matrices differ in shape: {a.shape} vs {b.shape}")
+        n_runs, n_tasks = a.shape
+        idx = rng.integers(0, n_runs, size=(reps, n_runs, n_tasks))  # (rep, slot, task): the same for both
+        cols = np.arange(n_tasks)[None, None, :]
+        t_reps += a[idx, cols].mean(axis=(1, 2))
+        b_reps += b[idx, cols].mean(axis=(1, 2))
+        t_hat += a.mean()
+        b_hat += b.mean()
+    k = len(treated)
+    t_reps, b_reps, t_hat, b_hat = t_reps / k, b_reps / k, t_hat / k, b_hat / k
+    q = [100 * alpha / 2, 100 * (1 - alpha / 2)]
+    d_lo, d_hi = np.percentile(t_reps - b_reps, q)
+    ok = b_reps > 0
+    r_lo, r_hi = np.percentile(t_reps[ok] / b_reps[ok], q) if ok.any() else (np.nan, np.nan)
+    t_lo, t_hi = np.percentile(t_reps, q)
+    b_lo, b_hi = np.percentile(b_reps, q)
+    return dict(treated=float(t_hat), baseline=float(b_hat), diff=float(t_hat - b_hat), ci_low=float(d_lo),
+                ci_high=float(d_hi), ratio=float(t_hat / b_hat) if b_hat > 0 else float("nan"),
+                ratio_low=float(r_lo), ratio_high=float(r_hi), treated_low=float(t_lo), treated_high=float(t_hi),
+                base_low=float(b_lo), base_high=float(b_hi))  # fmt: skip
 
 
 def _run_success(df: Any, domains: tuple[str, ...]) -> Any:
@@ -115,8 +213,14 @@ def aggregate(
     out_per_task_md: str | os.PathLike,
     bootstrap_reps: int = 2000,
     seed: int = 0,
+    out_paired_csv: str | os.PathLike | None = None,
+    out_averages_csv: str | os.PathLike | None = None,
 ) -> Any:
     """Write the success tables (CSV + Markdown, overall and per task) from rollout tables.
+
+    The Markdown table also holds the paired difference AFA minus raw PVR and the averages over PVRs the
+    paper quotes; ``out_paired_csv`` (columns ``PAIRED_COLUMNS``) and ``out_averages_csv`` (columns
+    ``AVERAGE_COLUMNS``) write them as CSV.
 
     Args:
         rollout_csvs: ``results/eval/{pvr}/{pooling}/{task}/seed{seed}/rollouts.csv`` files.
@@ -138,17 +242,21 @@ def aggregate(
     random_init = df.groupby("pvr")["random_init"].first().to_dict()
     labels = {p: pvr_label(p) for p in pvrs}
 
-    rows, task_rows = [], []
-    for domain, parts in AGG_DOMAINS.items():
-        if not set(parts) <= set(df["domain"]):
-            log.info("domain %s skipped: the rollouts lack %s", domain, sorted(set(parts) - set(df["domain"])))
-            continue
+    domains = agg_domains(list(dict.fromkeys(df["domain"])))
+    skipped = [d for d in AGG_DOMAINS if d not in domains]
+    if skipped:
+        log.info("domains %s skipped: the rollouts lack them", skipped)
+    rows, task_rows, paired_rows, avg_rows = [], [], [], []
+    real = [p for p in pvrs if not random_init[p]]
+    for domain, parts in domains.items():
         runs = _run_success(df, parts)
+        mats: dict[tuple[str, str], np.ndarray] = {}
         for pvr in pvrs:
             for pooling in poolings:
                 if (pvr, pooling) not in runs.index.droplevel(["task", "seed"]):
                     continue
                 m, tasks, seeds = _score_matrix(runs, pvr, pooling)
+                mats[(pvr, pooling)] = m
                 lo, hi = stats.stratified_bootstrap_ci(
                     m, stat=stats.iqm, reps=bootstrap_reps, seed=stable_hash("report", seed, pvr, pooling, domain)
                 )
@@ -166,20 +274,116 @@ def aggregate(
                              std=float(col.std(ddof=1)) if col.size > 1 else 0.0, n_seeds=col.size,
                              n_rollouts=int(n_roll.xs(task, level="task").sum()))
                     )  # fmt: skip
+        paired_rows += _paired_rows(mats, pvrs, real, labels, random_init, domain, bootstrap_reps, seed)
+        avg_rows += _average_rows(mats, poolings, real, domain, bootstrap_reps, seed)
     if not rows:
         raise ValueError("no (pvr, pooling, domain) could be aggregated from the rollout tables")
     table = pd.DataFrame(rows, columns=list(TABLE_COLUMNS))
     per_task = pd.DataFrame(task_rows, columns=list(PER_TASK_COLUMNS))
+    paired = pd.DataFrame(paired_rows, columns=list(PAIRED_COLUMNS))
+    averages = pd.DataFrame(avg_rows, columns=list(AVERAGE_COLUMNS))
 
     with atomic_path(out_csv) as tmp:
         table.to_csv(tmp, index=False, float_format="%.6g")
     with atomic_path(out_per_task_csv) as tmp:
         per_task.to_csv(tmp, index=False, float_format="%.6g")
+    for path, t in ((out_paired_csv, paired), (out_averages_csv, averages)):
+        if path is not None:
+            with atomic_path(path) as tmp:
+                t.to_csv(tmp, index=False, float_format="%.6g")
     with atomic_path(out_md) as tmp:
-        Path(tmp).write_text(_table_markdown(table, bootstrap_reps))
+        Path(tmp).write_text(_table_markdown(table, bootstrap_reps, domains) + _paired_markdown(paired)
+                             + _averages_markdown(averages))  # fmt: skip
     with atomic_path(out_per_task_md) as tmp:
         Path(tmp).write_text(_per_task_markdown(per_task))
     return table
+
+
+def _paired_rows(mats: dict[tuple[str, str], np.ndarray], pvrs: Sequence[str], real: Sequence[str],
+                 labels: dict[str, str], random_init: dict[str, Any], domain: str, reps: int,
+                 seed: int) -> list[dict[str, Any]]:  # fmt: skip
+    """Paired AFA - raw rows of one domain: one per PVR with both poolings, then their mean over real PVRs."""
+    both = [p for p in pvrs if (p, TREATMENT) in mats and (p, BASELINE) in mats]
+    groups = [(p, [p]) for p in both]
+    if len([p for p in both if p in real]) > 1:
+        groups.append((MEAN_PVRS, [p for p in both if p in real]))
+    out = []
+    for name, members in groups:
+        r = paired_bootstrap([mats[(p, TREATMENT)] for p in members], [mats[(p, BASELINE)] for p in members],
+                             reps=reps, seed=stable_hash("paired", seed, name, domain))  # fmt: skip
+        m0 = mats[(members[0], TREATMENT)]
+        out.append(dict(pvr=name, label=labels[name] if name in labels else "Mean over pre-trained PVRs",
+                        random_init=bool(random_init[name]) if name in random_init else False, domain=domain,
+                        afa=r["treated"], raw=r["baseline"], diff=r["diff"], ci_low=r["ci_low"],
+                        ci_high=r["ci_high"], ratio=r["ratio"], ratio_low=r["ratio_low"], ratio_high=r["ratio_high"],
+                        n_pvrs=len(members), n_runs=m0.shape[0], n_tasks=m0.shape[1]))  # fmt: skip
+    return out
+
+
+def _average_rows(mats: dict[tuple[str, str], np.ndarray], poolings: Sequence[str], real: Sequence[str],
+                  domain: str, reps: int, seed: int) -> list[dict[str, Any]]:  # fmt: skip
+    """The paper's averages over PVRs: per pooling, the mean over real PVRs of each PVR's mean success."""
+    out = []
+    for pooling in poolings:
+        members = [p for p in real if (p, pooling) in mats]
+        if not members:
+            continue
+        ms = [mats[(p, pooling)] for p in members]
+        r = paired_bootstrap(ms, ms, reps=reps, seed=stable_hash("average", seed, pooling, domain))
+        out.append(dict(pooling=pooling, label=pooling_label(pooling), domain=domain, n_pvrs=len(members),
+                        pvrs=" ".join(members), mean=r["treated"], ci_low=r["treated_low"], ci_high=r["treated_high"],
+                        n_runs=ms[0].shape[0], n_tasks=ms[0].shape[1]))  # fmt: skip
+    return out
+
+
+def _ci(v: float, lo: float, hi: float, pct: bool = True) -> str:
+    f = _fmt_pct if pct else (lambda x: "-" if not np.isfinite(x) else f"{x:.2f}")
+    return f"{f(v)} [{f(lo)}, {f(hi)}]" if np.isfinite(v) else "-"
+
+
+def _paired_markdown(paired: Any) -> str:
+    if paired.empty:
+        return (f"\n## AFA minus raw PVR\n\nNo PVR has both the `{TREATMENT}` and the `{BASELINE}` pooling: no "
+                "paired difference.\n")  # fmt: skip
+    domains = list(dict.fromkeys(paired["domain"]))
+    body, ratio_body = [], []
+    for _pvr, g in paired.groupby("pvr", sort=False):
+        g = g.set_index("domain")
+        first = g.iloc[0]
+        name = display_label(first["label"], bool(first["random_init"]))
+        body.append([name, *[_ci(g.loc[d, "diff"], g.loc[d, "ci_low"], g.loc[d, "ci_high"]) if d in g.index else "-"
+                             for d in domains]])  # fmt: skip
+        ratio_body.append([name, *[_ci(g.loc[d, "ratio"], g.loc[d, "ratio_low"], g.loc[d, "ratio_high"], pct=False)
+                                   if d in g.index else "-" for d in domains]])  # fmt: skip
+    head = [DOMAIN_LABELS.get(d, d) for d in domains]
+    return (
+        "\n## AFA minus raw PVR (points): mean of the paired differences over seeds x tasks [95% CI]\n\n"
+        "Paired per run: PVR+AFA and PVR of the same PVR, task and seed met the same scenes at the same rollout "
+        "index. Mean, not IQM: the mean of paired differences equals the difference of mean success. "
+        "Intervals resample the seeds within each task, the same draw for both policies.\n\n"
+        + _md_table(["PVR", *head], body)
+        + "\n## Gain ratio PVR+AFA / PVR (mean success; the paper's \"up to 3x\" is OOD) [95% CI]\n\n"
+        + _md_table(["PVR", *head], ratio_body)
+    )
+
+
+def _averages_markdown(averages: Any) -> str:
+    if averages.empty:
+        return "\n## Averages over PVRs\n\nNo pre-trained (non-random-init) PVR: no average.\n"
+    domains = list(dict.fromkeys(averages["domain"]))
+    body = []
+    for pooling, g in averages.groupby("pooling", sort=False):
+        g = g.set_index("domain")
+        body.append([pooling_label(pooling), str(int(g["n_pvrs"].max())),
+                     *[_ci(g.loc[d, "mean"], g.loc[d, "ci_low"], g.loc[d, "ci_high"]) if d in g.index else "-"
+                       for d in domains]])  # fmt: skip
+    pvrs = " ".join(dict.fromkeys(" ".join(averages["pvrs"]).split()))
+    return (
+        "\n## Averages the paper quotes: mean success (%) over the pre-trained PVRs [95% CI]\n\n"
+        "Mean over PVRs of each PVR's mean success over seeds x tasks (the paper's in-domain average: 63.1% PVR, "
+        f"66.4% PVR+AFA); random-init controls left out. PVRs: {pvrs}.\n\n"
+        + _md_table(["Policy", "PVRs", *[DOMAIN_LABELS.get(d, d) for d in domains]], body)
+    )
 
 
 def _md_table(header: Sequence[str], body: Sequence[Sequence[str]]) -> str:
@@ -188,8 +392,8 @@ def _md_table(header: Sequence[str], body: Sequence[Sequence[str]]) -> str:
     return "\n".join(lines) + "\n"
 
 
-def _table_markdown(table: Any, reps: int) -> str:
-    domains = [d for d in AGG_DOMAINS if d in set(table["domain"])]
+def _table_markdown(table: Any, reps: int, agg: dict[str, tuple[str, ...]]) -> str:
+    domains = [d for d in agg if d in set(table["domain"])]
     n_runs = sorted(set(table["n_runs"]))
     n_tasks = sorted(set(table["n_tasks"]))
     body = []
@@ -206,14 +410,16 @@ def _table_markdown(table: Any, reps: int) -> str:
     head = (
         "# Success rate (%): IQM over seeds x tasks [95% stratified-bootstrap CI]\n\n"
         f"Runs (seeds) per task: {', '.join(map(str, n_runs))}; tasks: {', '.join(map(str, n_tasks))}; "
-        f"{reps} bootstrap replicates. OOD pools the lighting and texture rollouts.\n\n"
+        f"{reps} bootstrap replicates. OOD pools the lighting and texture rollouts (the paper's definition)"
+        + (f"; All OOD pools {', '.join(agg[ALL_OOD])}" if ALL_OOD in agg else "")
+        + f".\n\n{INTERVALS_NOTE}\n\n"
     )
     return head + _md_table(["PVR", "Policy", *[DOMAIN_LABELS[d] for d in domains]], body)
 
 
 def _per_task_markdown(per_task: Any) -> str:
-    out = ["# Success rate (%) per task: mean over seeds (IQM over seeds in the CSV)\n"]
-    for domain in [d for d in AGG_DOMAINS if d in set(per_task["domain"])]:
+    out = ["# Success rate (%) per task: MEAN over seeds (not IQM; the CSV also has the IQM over seeds)\n"]
+    for domain in list(dict.fromkeys(per_task["domain"])):
         sub = per_task[per_task["domain"] == domain]
         tasks = list(dict.fromkeys(sub["task"]))
         body = []
@@ -224,7 +430,7 @@ def _per_task_markdown(per_task: Any) -> str:
                 [display_label(first["label"], bool(first["random_init"])), pooling_label(pooling)]
                 + [f"{_fmt_pct(g.loc[t, 'mean'])}" if t in g.index else "-" for t in tasks]
             )
-        out.append(f"\n## {DOMAIN_LABELS[domain]}\n\n" + _md_table(["PVR", "Policy", *tasks], body))
+        out.append(f"\n## {DOMAIN_LABELS[domain]} (mean over seeds)\n\n" + _md_table(["PVR", "Policy", *tasks], body))
     return "".join(out)
 
 
@@ -232,10 +438,12 @@ def _per_task_markdown(per_task: Any) -> str:
 # Fig. 4
 # --------------------------------------------------------------------------------------------------
 #: Okabe-Ito colours (colour-blind safe): in-domain dark blue, out-of-domain orange.
-_DOMAIN_COLOURS = {"id": "#0072B2", "ood": "#E69F00", "lighting": "#CC79A7", "texture": "#009E73"}
+_DOMAIN_COLOURS = {"id": "#0072B2", "ood": "#E69F00", "lighting": "#CC79A7", "texture": "#009E73",
+                   ALL_OOD: "#D55E00", "distractors": "#56B4E9", "camera": "#F0E442", "combined": "#000000"}  # fmt: skip
 
 
-def plot_results(table_csv: str | os.PathLike, out_pdf: str | os.PathLike, domains: Sequence[str] = ("id", "ood"),
+def plot_results(table_csv: str | os.PathLike, out_pdf: str | os.PathLike,
+                 domains: Sequence[str] = ("id", "ood", ALL_OOD),
                  ncols: int | None = None) -> None:  # fmt: skip
     """The paper's Fig. 4: per PVR, ID and OOD success (IQM, 95% CI) of its four policies.
 
@@ -307,7 +515,8 @@ def plot_results(table_csv: str | os.PathLike, out_pdf: str | os.PathLike, domai
         fig.legend(handles=handles, loc="upper center", ncol=len(handles), frameon=False, bbox_to_anchor=(0.5, 1.0))
         fig.text(0.5, 0.005,
                  f"IQM over {n_runs} seeds x {n_tasks} task{'s' if n_tasks != 1 else ''}; whiskers: 95% "
-                 "stratified-bootstrap CI. OOD: randomised lighting and table textures.",
+                 "stratified-bootstrap CI. OOD: randomised lighting and table textures"
+                 + ("; All OOD: every non-ID family evaluated." if ALL_OOD in domains else "."),
                  ha="center", va="bottom", fontsize=6.5, color="0.3")  # fmt: skip
         fig.tight_layout(rect=(0, 0.04, 1, 0.93))
         with atomic_path(out_pdf) as tmp:

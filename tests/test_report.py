@@ -181,6 +181,148 @@ def test_pooling_labels_and_paper_order(tables):
     # the table lists each PVR's policies in the paper's order, whatever the order of the inputs
     order = list(dict.fromkeys(table[table.pvr == "efficientnet_lite0"].pooling))
     assert order == ["global", "tl", "ss", "afa"]
-    md = (tables[0] / "t.md").read_text()
+    md = (tables[0] / "t.md").read_text().split("\n## ")[0]  # the success table, before the paired tables
     rows = [ln for ln in md.splitlines() if ln.startswith("| EfficientNet")]
     assert [ln.split(" | ")[1] for ln in rows] == ["PVR", "PVR+TL", "PVR+SS", "PVR+AFA"]
+
+
+# --------------------------------------------------------------------------------------------------
+# every domain family, the paired difference AFA - raw PVR and the averages over PVRs
+# --------------------------------------------------------------------------------------------------
+def approx6(v):
+    """The CSVs keep 6 significant digits."""
+    return pytest.approx(v, rel=1e-5, abs=1e-6)
+
+
+ALL_DOMAINS = ("id", "lighting", "texture", "distractors", "camera", "combined")
+WIDE_PVRS = (("efficientnet_lite0", 0), ("efficientnet_lite1", 0), ("random_vit_t16", 1))
+WIDE_SEEDS = [0, 1, 2, 3]
+
+
+@pytest.fixture(scope="module")
+def wide(tmp_path_factory):
+    """Rollouts of 3 PVRs (one random init) x global/afa x 2 tasks x 4 seeds over all six domains.
+
+    A run's skill is shared by both poolings of a (pvr, task, seed) (the pairing the table must exploit),
+    and AFA adds a fixed number of successes on top.
+    """
+    root = tmp_path_factory.mktemp("wide")
+    rng = np.random.default_rng(1)
+    n_roll, paths = 6, []
+    for pvr, rand in WIDE_PVRS:
+        for task in TASKS[:2]:
+            for seed in WIDE_SEEDS:
+                skill = rng.integers(0, n_roll - 2)  # successes of the raw policy, per domain below
+                for pooling in ("global", "afa"):
+                    path = root / pvr / pooling / task / f"seed{seed}" / "rollouts.csv"
+                    path.parent.mkdir(parents=True)
+                    with open(path, "w", newline="") as f:
+                        w = csv.DictWriter(f, fieldnames=list(ROLLOUT_COLUMNS))
+                        w.writeheader()
+                        for k, domain in enumerate(ALL_DOMAINS):
+                            n_ok = max(skill - (k > 0), 0) + (1 + (k > 0) if pooling == "afa" else 0)
+                            for i in range(n_roll):
+                                w.writerow(dict(pvr=pvr, pooling=pooling, task=task, seed=seed, domain=domain,
+                                                rollout=i, success=int(i < n_ok), steps=50, error="",
+                                                scene="{}", random_init=rand))  # fmt: skip
+                    paths.append(path)
+    out = tmp_path_factory.mktemp("wide_reports")
+    names = ("t.csv", "t.md", "pt.csv", "pt.md")
+    report.aggregate(paths, *(out / n for n in names), bootstrap_reps=4000, seed=0,
+                     out_paired_csv=out / "paired.csv", out_averages_csv=out / "avg.csv")  # fmt: skip
+    return paths, out
+
+
+def _runs(paths, pvr, pooling, domains):
+    """(seeds x tasks) success matrix straight from the CSV files (independent of afa.report)."""
+    df = pd.concat([pd.read_csv(p, keep_default_na=False) for p in paths])
+    df = df[(df.pvr == pvr) & (df.pooling == pooling) & df.domain.isin(domains)]
+    return df.groupby(["seed", "task"]).success.mean().unstack("task").sort_index(axis=1).to_numpy()
+
+
+def test_a_column_per_domain_and_all_ood(wide):
+    paths, out = wide
+    t = pd.read_csv(out / "t.csv")
+    assert set(t.domain) == {*ALL_DOMAINS, "ood", "all_ood"}
+    assert report.agg_domains(["id", "lighting", "texture"]) == {k: report.AGG_DOMAINS[k] for k in ("id", "ood", "lighting", "texture")}
+    row = t[(t.pvr == "efficientnet_lite0") & (t.pooling == "afa") & (t.domain == "all_ood")].iloc[0]
+    m = _runs(paths, "efficientnet_lite0", "afa", ALL_DOMAINS[1:])
+    assert row.iqm == approx6(stats.iqm(m))
+    ood = t[(t.pvr == "efficientnet_lite0") & (t.pooling == "afa") & (t.domain == "ood")].iloc[0]
+    assert ood.iqm == approx6(stats.iqm(_runs(paths, "efficientnet_lite0", "afa", ["lighting", "texture"])))
+    md = (out / "t.md").read_text()
+    header = md.splitlines()[next(i for i, ln in enumerate(md.splitlines()) if ln.startswith("| PVR"))]
+    assert header == "| PVR | Policy | ID | OOD | Lighting | Texture | Distractors | Camera | Combined | All OOD |"
+    assert "They cover the run-to-run variation" in md and "choice of tasks" in md
+    assert "MEAN over seeds (not IQM" in (out / "pt.md").read_text()
+    assert "## Distractors (mean over seeds)" in (out / "pt.md").read_text()
+
+
+def test_paired_difference_against_an_independent_bootstrap(wide):
+    from rliable import library as rly
+
+    paths, out = wide
+    paired = pd.read_csv(out / "paired.csv")
+    assert list(paired.columns) == list(report.PAIRED_COLUMNS)
+    for domain, parts in (("ood", ["lighting", "texture"]), ("distractors", ["distractors"]), ("id", ["id"])):
+        row = paired[(paired.pvr == "efficientnet_lite0") & (paired.domain == domain)].iloc[0]
+        d = _runs(paths, "efficientnet_lite0", "afa", parts) - _runs(paths, "efficientnet_lite0", "global", parts)
+        assert row["diff"] == approx6(d.mean())  # the mean of the paired differences
+        assert row["afa"] - row["raw"] == approx6(d.mean())
+        # rliable's stratified bootstrap of the mean of the difference matrix
+        np.random.seed(0)
+        _, ci = rly.get_interval_estimates({"d": d}, lambda x: np.array([np.mean(x)]), reps=8000)
+        assert row.ci_low == pytest.approx(ci["d"][0, 0], abs=0.02)
+        assert row.ci_high == pytest.approx(ci["d"][1, 0], abs=0.02)
+        assert row.n_runs == len(WIDE_SEEDS) and row.n_tasks == 2
+    # AFA adds exactly 2 successes of 6 in every OOD rollout set: the paired interval is that, with no width,
+    # whatever the run-to-run spread of the skill (an unpaired interval would be wide)
+    ood = paired[(paired.pvr == "efficientnet_lite0") & (paired.domain == "lighting")].iloc[0]
+    assert ood["diff"] == approx6(2 / 6) and ood.ci_low == approx6(2 / 6) and ood.ci_high == approx6(2 / 6)
+    raw = _runs(paths, "efficientnet_lite0", "global", ["lighting"])
+    lo, hi = stats.stratified_bootstrap_ci(raw, stat=stats.mean_score, reps=2000, seed=0)
+    assert hi - lo > 0.1  # the spread the pairing removes
+
+
+def test_gain_ratio_and_averages_over_pretrained_pvrs(wide):
+    paths, out = wide
+    paired = pd.read_csv(out / "paired.csv")
+    row = paired[(paired.pvr == "efficientnet_lite1") & (paired.domain == "ood")].iloc[0]
+    a = _runs(paths, "efficientnet_lite1", "afa", ["lighting", "texture"])
+    b = _runs(paths, "efficientnet_lite1", "global", ["lighting", "texture"])
+    assert row.ratio == approx6(a.mean() / b.mean())
+    assert row.ratio_low <= row.ratio <= row.ratio_high
+    # the mean over pre-trained PVRs leaves the random-init control out
+    mean_row = paired[(paired.pvr == report.MEAN_PVRS) & (paired.domain == "id")].iloc[0]
+    diffs = [(_runs(paths, p, "afa", ["id"]) - _runs(paths, p, "global", ["id"])).mean()
+             for p in ("efficientnet_lite0", "efficientnet_lite1")]  # fmt: skip
+    assert mean_row["diff"] == approx6(np.mean(diffs)) and mean_row.n_pvrs == 2
+    avg = pd.read_csv(out / "avg.csv")
+    assert list(avg.columns) == list(report.AVERAGE_COLUMNS)
+    r = avg[(avg.pooling == "global") & (avg.domain == "id")].iloc[0]
+    means = [_runs(paths, p, "global", ["id"]).mean() for p in ("efficientnet_lite0", "efficientnet_lite1")]
+    assert r["mean"] == approx6(np.mean(means)) and r.n_pvrs == 2 and "random_vit_t16" not in r.pvrs
+    assert r.ci_low <= r["mean"] <= r.ci_high and r.ci_high > r.ci_low
+    md = (out / "t.md").read_text()
+    assert "## AFA minus raw PVR" in md and "## Averages the paper quotes" in md and "Gain ratio" in md
+
+
+def test_paired_bootstrap_keeps_the_pairing():
+    rng = np.random.default_rng(0)
+    base = rng.random((5, 3))
+    r = report.paired_bootstrap([base + 0.1], [base], reps=500, seed=0)
+    assert r["diff"] == approx6(0.1) and r["ci_low"] == approx6(0.1) and r["ci_high"] == approx6(0.1)
+    assert r["base_high"] - r["base_low"] > 0.05
+    with pytest.raises(ValueError, match="shape"):
+        report.paired_bootstrap([base], [base[:4]])
+
+
+def test_plot_results_draws_all_ood(wide, tmp_path):
+    _, out = wide
+    pdf = tmp_path / "fig.pdf"
+    report.plot_results(out / "t.csv", pdf)
+    try:
+        txt = subprocess.run(["pdftotext", str(pdf), "-"], capture_output=True, text=True, check=True).stdout
+    except (FileNotFoundError, subprocess.CalledProcessError):
+        pytest.skip("pdftotext not available")
+    assert "All OOD" in txt

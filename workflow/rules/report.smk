@@ -4,7 +4,8 @@ localrules:
 
 
 rule report:
-    """IQM success with 95% stratified-bootstrap intervals per (PVR, pooling, domain); Fig. 4."""
+    """IQM success with 95% stratified-bootstrap intervals per (PVR, pooling, domain), the paired AFA - raw
+    difference and the averages over PVRs; Fig. 4."""
     input:
         all_rollouts(),
     output:
@@ -12,6 +13,8 @@ rule report:
         table_md="reports/table_success.md",
         per_task="reports/table_success_per_task.csv",
         per_task_md="reports/table_success_per_task.md",
+        paired="reports/table_success_paired.csv",
+        averages="reports/table_success_averages.csv",
         fig=report(
             "reports/fig_results.pdf",
             caption="../report/fig_results.rst",

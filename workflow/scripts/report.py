@@ -1,4 +1,4 @@
-"""Rule report: success tables (IQM, 95% stratified-bootstrap intervals) and Fig. 4."""
+"""Rule report: success tables (IQM, 95% stratified-bootstrap intervals), AFA minus raw PVR, Fig. 4."""
 
 from afa.report import aggregate, plot_results
 from afa.utils import setup_logging
@@ -13,5 +13,7 @@ aggregate(
     out.per_task_md,
     bootstrap_reps=snakemake.params.bootstrap_reps,
     seed=0,
+    out_paired_csv=out.paired,
+    out_averages_csv=out.averages,
 )
 plot_results(out.table, out.fig)
