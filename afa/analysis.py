@@ -5,7 +5,7 @@ Inputs are artifacts only: the analysis frames (:mod:`afa.io.frames`: domains, p
 (:mod:`afa.io.features`: tokens and, for ViTs, the CLS attention), plus the trained policy. No PVR is
 built here. Per frame, the attention named by the pooling's ``attention_source`` (the PVR's own CLS
 attention for ``global``, the learned query for ``afa``; none for ``ss``/``tl``): its mass inside the
-robot+object mask, its normalised entropy and the Jaccard index of its top-90 % mass region against the
+robot+object mask, its mass on distractor pixels (attention captured by things that do not matter), its normalised entropy and the Jaccard index of its top-90 % mass region against the
 mask; averaged per domain into :mod:`afa.io.metrics` rows.
 """
 
@@ -42,8 +42,12 @@ log = logging.getLogger(__name__)
 OOD_DOMAINS = ("lighting", "texture")
 
 
-def _per_frame_metrics(attn: np.ndarray, masks: np.ndarray, grid: tuple[int, int], top_frac: float) -> dict[str, np.ndarray]:
-    """Per-frame metrics of (N, heads, L) attention against (N, H, W) label masks."""
+def _per_frame_metrics(attn: np.ndarray, masks: np.ndarray, grid: tuple[int, int], top_frac: float,
+                       distractors: np.ndarray) -> dict[str, np.ndarray]:  # fmt: skip
+    """Per-frame metrics of (N, heads, L) attention against (N, H, W) label masks and distractor masks.
+
+    ``mass_distractors`` is NaN on a frame without distractor pixels (mass on nothing is not 0 % captured).
+    """
     H, W = masks.shape[-2:]
     fg = np.isin(masks, (1, 2))
     mean_attn = attn.mean(axis=1)  # (N, L): the map of the mean over heads
@@ -51,7 +55,9 @@ def _per_frame_metrics(attn: np.ndarray, masks: np.ndarray, grid: tuple[int, int
     heads_map = upsample_attention(attn, grid, (H, W))  # (N, heads, H, W)
     return {
         "mass": attention_mass(amap, fg), "mass_robot": attention_mass(amap, masks == 1),
-        "mass_object": attention_mass(amap, masks == 2), "entropy": attention_entropy(mean_attn),
+        "mass_object": attention_mass(amap, masks == 2),
+        "mass_distractors": np.where(distractors.any(axis=(-2, -1)), attention_mass(amap, distractors), np.nan),
+        "entropy": attention_entropy(mean_attn),
         "jaccard": jaccard(top_mass_region(amap, top_frac), fg),
         "mass_head": attention_mass(heads_map, fg[:, None]), "entropy_head": attention_entropy(attn),  # (N, heads)
     }  # fmt: skip
@@ -69,7 +75,8 @@ def _summary(values: dict[str, np.ndarray], sel: np.ndarray) -> dict[str, Any]:
     per_head = lambda k: json.dumps([round(float(v), 5) for v in np.nanmean(values[k][sel], 0)])  # noqa: E731
     return {
         "mass": mean(values["mass"]), "mass_sd": sd(values["mass"]), "mass_robot": mean(values["mass_robot"]),
-        "mass_object": mean(values["mass_object"]), "entropy": mean(values["entropy"]),
+        "mass_object": mean(values["mass_object"]), "mass_distractors": mean(values["mass_distractors"]),
+        "entropy": mean(values["entropy"]),
         "entropy_sd": sd(values["entropy"]), "jaccard": mean(values["jaccard"]), "jaccard_sd": sd(values["jaccard"]),
         "mass_per_head": per_head("mass_head"), "entropy_per_head": per_head("entropy_head"),
     }  # fmt: skip
@@ -132,14 +139,15 @@ def attention_metrics(
         log.info("%s/%s/%s: %s", feats.pvr, pooling, base["task"], note)
     else:
         ms = masks_file.load_masks(masks_path)
-        values = _per_frame_metrics(attn, ms.masks, feats.grid, top_frac)
+        values = _per_frame_metrics(attn, ms.masks, feats.grid, top_frac, ms.distractors)
         rows = [{**base, "domain": d, "n_frames": int(sel.sum()), "attention": source, "heads": int(attn.shape[1]),
                  "mask_source": ms.sam2 or ms.source, **_summary(values, sel), "note": ms.note} for d, sel in sels]  # fmt: skip
         if out_frames_csv is not None:
             import pandas as pd
 
             per = pd.DataFrame({"domain": fr["domain"], "rollout": fr["rollout"], "step": fr["step"],
-                                **{k: values[k] for k in ("mass", "mass_robot", "mass_object", "entropy", "jaccard")}})
+                                **{k: values[k] for k in ("mass", "mass_robot", "mass_object", "mass_distractors", "entropy",
+                                                         "jaccard")}})  # fmt: skip
             with atomic_path(out_frames_csv) as tmp:
                 per.to_csv(tmp, index=False)
     metrics_file.write_metrics(out_csv, rows)

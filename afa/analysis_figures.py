@@ -125,6 +125,28 @@ def _pick_frames(frames: dict[str, Any], domains: Sequence[str] | None, per_doma
     return idx
 
 
+def fig1_pair(frames: dict[str, Any]) -> tuple[int, int] | None:
+    """The paper's Fig. 1 pair: indices of the same frame without and with distractors, or None.
+
+    Rollout ``r`` of domain ``distractors`` shares its layout, expert trajectory and step with rollout ``r``
+    of ``id`` (distractors are render-only), so the two frames differ only by the distractors. Among the
+    matching pairs, the one whose distractor mask covers the most pixels is chosen.
+    """
+    dom = frames["domain"]
+    if not ((dom == "id").any() and (dom == "distractors").any()):
+        return None
+    dmask = frames.get("distractors")
+    best, best_px = None, -1
+    for j in np.nonzero(dom == "distractors")[0]:
+        same = np.nonzero((dom == "id") & (frames["rollout"] == frames["rollout"][j]) & (frames["step"] == frames["step"][j]))[0]
+        if not len(same):
+            continue
+        px = int(dmask[j].sum()) if dmask is not None else 0
+        if px > best_px:
+            best, best_px = (int(same[0]), int(j)), px
+    return best
+
+
 def _policy_index(policy_paths: Sequence[str | os.PathLike]) -> dict[tuple[str, str], str]:
     """(pvr, task) -> path of the first policy with a learned query (read from the checkpoints' configs)."""
     from afa.io.checkpoint import read_checkpoint
@@ -170,8 +192,13 @@ def plot_attention(
     domains: Sequence[str] | None = ("id", "lighting", "texture"),
     frames_per_domain: int = 1,
     max_pvrs: int = 6,
+    with_fig1: bool = True,
 ) -> None:
     """The paper's Figs. 1/7: frames of every domain and the attention heatmaps of PVR vs PVR+AFA.
+
+    With ``with_fig1`` and frames of both ``id`` and ``distractors``, two more columns give the Fig. 1
+    analogue: the same frame (same rollout, layout and step, :func:`fig1_pair`) without and with
+    distractors, the distractors outlined in magenta.
 
     One task (``task``, else the first frames file with an AFA policy). Columns: frames (mid-rollout, first
     rollout of each domain); rows: the frame with the object of interest circled green, then per PVR (at
@@ -205,6 +232,13 @@ def plot_attention(
     idx = _pick_frames(frames, domains, frames_per_domain)
     if not idx:
         raise ValueError(f"frames of {task} have no domain among {domains}")
+    titles = [f"{frames['domain'][i]} (rollout {frames['rollout'][i]}, step {frames['step'][i]})" for i in idx]
+    pair = fig1_pair(frames) if with_fig1 else None
+    if pair is not None:
+        idx += list(pair)
+        step = f"rollout {frames['rollout'][pair[0]]}, step {frames['step'][pair[0]]}"
+        titles += [f"Fig. 1: without distractors\n({step})", f"Fig. 1: with distractors\n({step})"]
+    dmask = frames.get("distractors")
     images = frames["images"][idx]
     H, W = images.shape[1:3]
     rows = _attention_rows(list(feature_paths), pol, task, idx, frames["proprio"][idx])[: 2 * max_pvrs]
@@ -218,8 +252,7 @@ def plot_attention(
             ax.set_xticks([]), ax.set_yticks([])
             if r == 0:
                 ax.imshow(images[j])
-                ax.set_title(f"{frames['domain'][i]} (rollout {frames['rollout'][i]}, step {frames['step'][i]})",
-                             fontsize=6.5)  # fmt: skip
+                ax.set_title(titles[j], fontsize=6.5)
                 if j == 0:
                     ax.set_ylabel("frame", fontsize=7)
             else:
@@ -234,10 +267,12 @@ def plot_attention(
                     ax.imshow(heat / max(heat.max(), 1e-12), cmap="jet", alpha=0.55, vmin=0, vmax=1)
                 if j == 0:
                     ax.set_ylabel(label.replace(" (random init)", "\n(random init)"), fontsize=6)
+            if dmask is not None and dmask[i].any():
+                ax.contour(dmask[i].astype(float), levels=[0.5], colors="magenta", linewidths=0.7)
             if np.isfinite(x) and np.isfinite(y):
                 ax.add_patch(Circle((x, y), radius=0.09 * W, fill=False, ec="lime", lw=1.3))
     fig.suptitle(f"{task}: PVR attention (CLS, last layer) vs PVR + AFA (query, mean over heads)\n"
-                 "object of interest circled green", fontsize=7)  # fmt: skip
+                 "object of interest circled green, distractors outlined magenta", fontsize=7)  # fmt: skip
     with atomic_path(out_pdf) as tmp:
         fig.savefig(tmp, dpi=200)
     plt.close(fig)

@@ -3,7 +3,7 @@
 ``results/analysis/masks/{source}/{task}.h5`` (:mod:`afa.io.masks`), read by the attention metrics and by
 the SAM2-vs-simulator IoU table, so SAM2 runs once per task on the frames, not once per policy.
 ``simulator`` copies the exact segmentation recorded with the frames; ``sam2`` runs SAM2.1 Hiera-T
-prompted from it (:mod:`afa.sam2_masks`).
+prompted from it (:mod:`afa.sam2_masks`). Either way the file carries the simulator's distractor pixels.
 """
 
 from __future__ import annotations
@@ -33,15 +33,17 @@ def make_masks(frames_path: str | os.PathLike, out_path: str | os.PathLike, sour
     """
     if source not in masks_file.SOURCES:
         raise ValueError(f"mask source must be one of {masks_file.SOURCES}, got {source!r}")
-    fr = frames_file.load_frames(frames_path, fields=("images", "masks") if source == "sam2" else ("masks",))
+    fields = ("images", "masks", "distractors") if source == "sam2" else ("masks", "distractors")
+    fr = frames_file.load_frames(frames_path, fields=fields)
     if source == "simulator":
-        masks_file.write_masks(out_path, fr["masks"], "simulator", fr["attrs"])
+        masks_file.write_masks(out_path, fr["masks"], "simulator", fr["attrs"], fr["distractors"])
         return
     from afa.sam2_masks import Sam2Segmenter, prompts_from_sim_mask
 
     seg = Sam2Segmenter(checkpoint=sam2_checkpoint, random_init=random_init)
     masks = seg.segment(fr["images"], [prompts_from_sim_mask(m) for m in fr["masks"]])
-    masks_file.write_masks(out_path, masks, "sam2", fr["attrs"], sam2=seg.source, random_init=seg.random_init)
+    masks_file.write_masks(out_path, masks, "sam2", fr["attrs"], fr["distractors"], sam2=seg.source,
+                           random_init=seg.random_init)  # fmt: skip
     log.info("SAM2 masks of %d frames of %s -> %s", len(masks), frames_path, out_path)
 
 

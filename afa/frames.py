@@ -4,6 +4,9 @@ Rollout ``i`` of domain ``d`` uses the evaluation layout ``(task, "eval", i)`` a
 (the same as evaluation rollout ``i``); the scripted expert drives the arm, so the frames cover the whole
 task whatever the policies do. Domain ``demo`` replays training layouts ``(task, "train", i)`` in the
 unperturbed scene, as in the demonstrations. Frames are taken at evenly spaced steps of ``max_steps``.
+Distractors are render-only, so rollout ``i`` of ``distractors`` shows the arm, the objects and the step of
+rollout ``i`` of ``id`` with the distractors added: the pair of Fig. 1 (attention with and without them).
+Every frame stores the distractor pixels beside the simulator's labels.
 The file's layout, writer and reader are :mod:`afa.io.frames`.
 """
 
@@ -25,7 +28,9 @@ __all__ = ["make_analysis_frames"]
 
 log = logging.getLogger(__name__)
 
-_FIELDS = ("images", "masks", "proprio", "domain", "split", "rollout", "step", "solved", "object_px", "scene")
+_FIELDS = (
+    "images", "masks", "distractors", "proprio", "domain", "split", "rollout", "step", "solved", "object_px", "scene",
+)  # fmt: skip
 
 
 def _scene(domain: str, task: str, r: int) -> Any:
@@ -48,12 +53,13 @@ def _record_rollout(env: Any, rec: dict[str, list[Any]], domain: str, r: int, k:
     try:
         for t in range(max_steps):
             if t in take:
-                image, mask = env.render_with_mask()
+                image, mask, dmask = env.render_with_masks()  # dmask: distractor pixels (label 0 in mask)
                 px = env.object_pixel()
                 if not all(map(math.isfinite, px)):  # off-screen or unknown: the object mask's centroid
                     ys, xs = np.nonzero(mask == 2)
                     px = (float(xs.mean()), float(ys.mean())) if len(xs) else (math.nan, math.nan)
-                for key, v in zip(_FIELDS, (image, mask, env.proprio(), domain, split, r, t, solved, px, scene_json)):
+                for key, v in zip(_FIELDS, (image, mask, dmask, env.proprio(), domain, split, r, t, solved, px,
+                                        scene_json)):
                     rec[key].append(v)
             _, ok = env.step(env.expert_action())
             solved = solved or ok

@@ -29,9 +29,12 @@ def write_frames(path, task=TASK, n=6):
     masks = np.zeros((n, SIZE, SIZE), np.uint8)
     masks[:, 0:40, 10:50] = 1  # robot
     masks[:, 70:90, 60:100] = 2  # object
+    distractors = np.zeros((n, SIZE, SIZE), bool)
+    distractors[n - 1, 95:112, 0:30] = True  # the last frame shows one distractor (scene pixels)
     with h5py.File(path, "w") as f:
         f["images"] = rng.integers(0, 256, (n, SIZE, SIZE, 3), dtype=np.uint8)
         f["masks"] = masks
+        f["distractors"] = distractors
         f["proprio"] = rng.normal(size=(n, 4)).astype(np.float32)
         for key, vals in (("domain", DOMAINS[:n]), ("split", ["train"] * 2 + ["eval"] * (n - 2)), ("scene", ["{}"] * n)):
             f.create_dataset(key, data=vals, dtype=h5py.string_dtype())
@@ -98,8 +101,10 @@ def test_simulator_masks_copy_the_frames_masks(frames, masks):
     from afa.io.masks import load_masks
 
     ms = load_masks(masks)
-    fr = load_frames(frames, fields=("masks",))
+    fr = load_frames(frames, fields=("masks", "distractors"))
     np.testing.assert_array_equal(ms.masks, fr["masks"])
+    np.testing.assert_array_equal(ms.distractors, fr["distractors"])
+    assert ms.distractors.dtype == bool and ms.distractors[-1].sum() == 17 * 30
     assert ms.source == "simulator" and not ms.random_init and ms.attrs["task"] == TASK
 
 
@@ -134,6 +139,13 @@ def test_global_pooling_cls_metrics_match_a_direct_computation(tmp_path, frames,
     assert 0 <= row["jaccard"] <= 1
     ood = df.set_index("domain").loc["ood"]
     assert ood["n_frames"] == 3 and ood["mass"] == pytest.approx(np.mean(mass[3:]), rel=1e-4)
+    # attention on the distractor pixels: only the last frame shows any, the other frames are not 0 but NaN
+    dm = fr["distractors"]
+    on_d = (_block_map(a[-1]) * dm[-1]).sum() / a[-1].sum()
+    assert on_d > 0
+    assert row["mass_distractors"] == pytest.approx(on_d, rel=1e-4)
+    assert df.set_index("domain").loc["texture", "mass_distractors"] == pytest.approx(on_d, rel=1e-4)
+    assert np.isnan(df.set_index("domain").loc["demo", "mass_distractors"])
     # without a policy the seed is unknown, the numbers are the same
     attention_metrics(frames, vit_features, masks, "global", None, tmp_path / "m2.csv")
     again = pd.read_csv(tmp_path / "m2.csv").set_index("domain").loc["all"]
@@ -346,16 +358,61 @@ def test_plot_attention_vit_and_cnn(tmp_path, frames, vit, vit_features, cnn_fea
         plot_attention([frames], [vit_features], [], tmp_path / "x.pdf", task="drawer-open-v3")
 
 
+def test_plot_attention_fig1_pair(tmp_path, vit):
+    """The same frame without and with distractors gets its two columns of raw PVR vs AFA heatmaps."""
+    import subprocess
+
+    import torch
+
+    from afa.analysis_figures import fig1_pair
+    from afa.policy import Policy
+    from afa.pooling import create_pooling
+
+    path = write_frames(tmp_path / f"{TASK}.h5")
+    with h5py.File(path, "a") as f:  # frames 4 (id) and 5 (distractors): rollout 0, step 7
+        dom = ["demo", "demo", "id", "lighting", "id", "distractors"]
+        del f["domain"]
+        f.create_dataset("domain", data=dom, dtype=h5py.string_dtype())
+        f["step"][4:] = 7
+    fr = load_frames(path)
+    assert fig1_pair(fr) == (4, 5)
+    assert fig1_pair({**fr, "step": np.arange(6)}) is None  # no id frame at the same step
+    feats = write_features(vit, path, tmp_path / "feat.h5", batch_size=4, progress=False, source_rule="analysis_frames")
+    torch.manual_seed(0)
+    pol = _save(tmp_path / "afa.pt", Policy(create_pooling("afa", vit.embed_dim, vit.grid), hidden=(8,)), vit, 0)
+    out = tmp_path / "att.pdf"
+    plot_attention([path], [feats], [pol], out, domains=("id",))
+    try:
+        txt = subprocess.run(["pdftotext", str(out), "-"], capture_output=True, text=True, check=True).stdout
+    except (FileNotFoundError, subprocess.CalledProcessError):
+        pytest.skip("pdftotext not available")
+    assert "without distractors" in txt and "with distractors" in txt and "+ AFA" in txt
+    plot_attention([path], [feats], [pol], tmp_path / "no.pdf", domains=("id",), with_fig1=False)
+    txt = subprocess.run(["pdftotext", str(tmp_path / "no.pdf"), "-"], capture_output=True, text=True).stdout
+    assert "with distractors" not in txt
+
+
 def test_make_analysis_frames_from_the_simulator(tmp_path):
     from afa.envs import EnvConfig
     from afa.frames import make_analysis_frames
 
     out = tmp_path / "f.h5"
-    make_analysis_frames(EnvConfig("button-press-wall-v3", image_size=64, shadows=False), ["id", "lighting"], 2,
-                         out, n_rollouts=1, max_steps=12)
+    make_analysis_frames(EnvConfig("button-press-wall-v3", image_size=64, shadows=False),
+                         ["id", "lighting", "distractors"], 2, out, n_rollouts=1, max_steps=12)  # fmt: skip
     fr = load_frames(out)
-    assert fr["images"].shape == (6, 64, 64, 3) and fr["masks"].shape == (6, 64, 64)
-    assert list(fr["domain"]) == ["demo"] * 2 + ["id"] * 2 + ["lighting"] * 2
+    assert fr["images"].shape == (8, 64, 64, 3) and fr["masks"].shape == (8, 64, 64)
+    assert list(fr["domain"]) == ["demo"] * 2 + ["id"] * 2 + ["lighting"] * 2 + ["distractors"] * 2
+    # distractor pixels are stored, only where distractors are, and labelled scene in the masks
+    assert fr["distractors"].dtype == bool and fr["distractors"].shape == (8, 64, 64)
+    assert not fr["distractors"][:6].any() and fr["distractors"][6:].any()
+    assert (fr["masks"][fr["distractors"]] == 0).all()
+    # Fig. 1: the id and distractors frames of a rollout share layout and step; they differ on distractors
+    from afa.analysis_figures import fig1_pair
+
+    i, j = fig1_pair(fr)
+    assert (fr["domain"][i], fr["domain"][j]) == ("id", "distractors") and fr["step"][i] == fr["step"][j]
+    same = (fr["images"][i] == fr["images"][j]).all(-1)
+    assert not same[fr["distractors"][j]].all() and same[~fr["distractors"][j]].mean() > 0.99
     assert list(fr["split"][:2]) == ["train", "train"] and list(fr["step"][:2]) == [0, 11]
     assert json.loads(fr["scene"][-1]) != {} and json.loads(fr["scene"][0]) == {}
     assert fr["attrs"]["n_rollouts"] == 1 and fr["attrs"]["task"] == "button-press-wall-v3"

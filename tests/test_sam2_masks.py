@@ -89,6 +89,7 @@ def _frames_file(path, sim_masks, task="drawer-open-v3"):
     with h5py.File(path, "w") as f:
         f["images"] = np.zeros((n, h, w, 3), np.uint8)
         f["masks"] = sim_masks
+        f["distractors"] = np.zeros(sim_masks.shape, bool)
         f.attrs.update(task=task, camera="corner", image_size=h)
     return path
 
@@ -104,7 +105,7 @@ def test_sam2_iou_table_against_hand_computation(tmp_path):
     with h5py.File(frames) as f:
         attrs = dict(f.attrs)
     masks = tmp_path / "masks" / "sam2" / "drawer-open-v3.h5"
-    write_masks(masks, pred, "sam2", attrs, sam2="SAM2.1 Hiera-T (test)", random_init=True)
+    write_masks(masks, pred, "sam2", attrs, np.zeros(pred.shape, bool), sam2="SAM2.1 Hiera-T (test)", random_init=True)
     df = sam2_iou([frames], [masks], tmp_path / "iou.csv").set_index("label")
     assert list(pd.read_csv(tmp_path / "iou.csv").columns) == ["task", "label", "n_frames", "iou", "iou_sd", "sam2", "note"]
     assert df.loc["robot", "iou"] == pytest.approx((2 / 3 + 1) / 2)
@@ -134,5 +135,7 @@ def test_unknown_mask_source_is_refused(tmp_path):
     with pytest.raises(ValueError, match="simulator"):
         make_masks(frames, tmp_path / "m.h5", "grabcut")
     with pytest.raises(ValueError, match="sam2"):
-        write_masks(tmp_path / "m.h5", np.zeros((1, 8, 8)), "grabcut", {})
+        write_masks(tmp_path / "m.h5", np.zeros((1, 8, 8)), "grabcut", {}, np.zeros((1, 8, 8), bool))
+    with pytest.raises(ValueError, match="differ in shape"):
+        write_masks(tmp_path / "m.h5", np.zeros((1, 8, 8)), "simulator", {}, np.zeros((1, 4, 4), bool))
     assert not (tmp_path / "m.h5").exists()

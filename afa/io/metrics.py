@@ -3,7 +3,8 @@
 
 One row per frame domain (plus ``ood`` = the paper's OOD domains pooled and ``all``), columns
 :data:`COLUMNS`. ``attention`` names where the attention comes from (``pvr`` the PVR's own CLS attention,
-``query`` a pooling's learned query, ``none``); where it is ``none`` the metric columns are empty and
+``query`` a pooling's learned query, ``none``); ``mass_distractors`` is the attention mass on distractor
+pixels, averaged over the frames that show a distractor (NaN in a domain without any); where it is ``none`` the metric columns are empty and
 ``note`` says why.
 """
 
@@ -22,7 +23,7 @@ RULE = "attention_metrics"
 METRICS: tuple[str, ...] = ("mass", "entropy", "jaccard")
 COLUMNS: tuple[str, ...] = (
     "pvr", "label", "random_init", "pooling", "task", "seed", "domain", "n_frames", "attention", "heads",
-    "mask_source", "mass", "mass_sd", "mass_robot", "mass_object", "entropy", "entropy_sd", "jaccard",
+    "mask_source", "mass", "mass_sd", "mass_robot", "mass_object", "mass_distractors", "entropy", "entropy_sd", "jaccard",
     "jaccard_sd", "mass_per_head", "entropy_per_head", "note",
 )  # fmt: skip
 
