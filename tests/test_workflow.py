@@ -112,7 +112,16 @@ def test_tiny_end_to_end_run(tmp_path):
     ctrl = table.set_index("pvr")["random_init"].groupby(level=0).first()
     assert bool(ctrl["random_vit_t16"]) and not bool(ctrl["efficientnet_lite0"])  # controls are flagged ...
     md = (tmp_path / "reports" / "table_success.md").read_text()
-    assert md.count("(random init)") == 4 and "EfficientNet-Lite0 (random init)" not in md  # ... and labelled
+    success_md = md.split("\n## ")[0]  # the success table; the paired and average tables follow it
+    assert success_md.count("(random init)") == 4 and "EfficientNet-Lite0 (random init)" not in md  # ... and labelled
+    # every evaluated family gets a column, All OOD pools them; the paired difference is there per PVR
+    assert {"distractors", "all_ood"} <= set(table["domain"])
+    assert "| Distractors |" in success_md and "| All OOD |" in success_md
+    paired = pd.read_csv(tmp_path / "reports" / "table_success_paired.csv")
+    assert set(paired["pvr"]) == {"efficientnet_lite0", "random_vit_t16"} and "ood" in set(paired["domain"])
+    assert (tmp_path / "reports" / "table_success_averages.csv").is_file()
+    metric_table = pd.read_csv(next((tmp_path / "results/analysis/metrics").rglob("*.csv")))
+    assert "mass_distractors" in metric_table.columns
     assert set(table["pooling"]) == {"global", "ss", "tl", "afa"}
     metrics = sorted(p.relative_to(tmp_path).as_posix() for p in (tmp_path / "results/analysis/metrics").rglob("*.csv"))
     assert len(metrics) == 2 * 2 * 2 and all(("/global/" in m) or ("/afa/" in m) for m in metrics)

@@ -12,7 +12,7 @@ weights_dir: resources/weights
 features: {batch_size: 16, device: cpu}
 train: {steps: 20, batch_size: 32, lr: 0.001, warmup_steps: 5, hidden: [32, 32, 32], val_fraction: 0.5,
         multi_seed: true, device: cpu}
-evaluate: {domains: [id, lighting, texture], n_rollouts: 1, max_steps: 6, n_envs: 1, max_failed_fraction: 0.0,
+evaluate: {domains: [id, lighting, texture, distractors], n_rollouts: 1, max_steps: 6, n_envs: 1, max_failed_fraction: 0.0,
            device: cpu}
 analysis: {mask_source: simulator, frames_per_domain: 1, bootstrap_reps: 100}
 report: {bootstrap_reps: 100}
