@@ -11,11 +11,12 @@ demos:
   n_episodes: 5
   max_steps: 175
   max_tries_factor: 3
+  n_val_episodes: 1   # one extra episode on its own layout: the validation loss
 pvrs: [efficientnet_lite0, random_vit_t16]
 poolings: [global, ss, tl, afa]
 pooling_params:
-  ss: {keypoints: 32}
-  tl: {num_tokens: 8}
+  ss: {keypoints: 32, temperature: 1.0, learnable_temperature: true}
+  tl: {num_tokens: 8, conv_layers: 4, out_dim: null}
   afa: {head_dim: 64}
 seeds: [0, 1]
 weights_dir: resources/weights
@@ -26,11 +27,12 @@ train:
   steps: 1000
   batch_size: 128
   lr: 0.001
+  schedule: cosine
   warmup_steps: 50
+  warmup_poolings: [all]
   weight_decay: 0.0
   hidden: [256, 256, 256]
   action_std: 0.1
-  val_fraction: 0.2
   multi_seed: true
 evaluate:
   domains: [id, lighting, texture]

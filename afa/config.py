@@ -186,15 +186,18 @@ class DemoConfig(_SchemaChecked):
     """How many demonstrations to collect (schema section ``demos``).
 
     Args:
-        n_episodes: successful episodes to keep.
+        n_episodes: successful episodes to keep; training uses every one of them.
         max_steps: steps of every episode (episodes run their full length, success or not).
-        max_tries_factor: give up after ``n_episodes * max_tries_factor`` tries.
+        max_tries_factor: give up after ``n * max_tries_factor`` tries (n: the episodes wanted).
+        n_val_episodes: extra successful episodes on the "val" layouts (their own file) for the validation
+            loss; 0: none (the paper).
     """
 
     SECTION: ClassVar[str] = "demos"
     n_episodes: int = 25
     max_steps: int = 175
     max_tries_factor: int = 3
+    n_val_episodes: int = 0
 
     def __post_init__(self) -> None:
         self._check_schema()
@@ -211,9 +214,11 @@ class TrainConfig(_SchemaChecked):
     Attributes:
         steps: optimiser steps. batch_size: frames per step and seed.
         lr: peak learning rate of Adam (the paper does not give it).
-        warmup_steps: linear warm-up from lr/warmup_steps to lr, then cosine decay to 0 at ``steps``.
+        schedule: "cosine" (decay to 0 at ``steps`` after the warm-up) or "constant" (``lr`` after it).
+        warmup_steps: linear warm-up from lr/warmup_steps to lr.
+        warmup_poolings: the poolings whose training is warmed up and scheduled (the others train at a
+            constant ``lr``); "all" for every pooling.
         weight_decay: Adam's L2 penalty. hidden: MLP hidden widths. action_std: fixed Gaussian std.
-        val_fraction: fraction of episodes held out for the validation loss (0 = none).
         multi_seed: train every seed of a (PVR, pooling, task) in one job.
         eval_every: steps between rows of the training curve.
         device: "auto", "cpu", "cuda" or "cuda:<n>" (``auto`` is resolved in the job).
@@ -223,11 +228,12 @@ class TrainConfig(_SchemaChecked):
     steps: int = 80_000
     batch_size: int = 128
     lr: float = 1e-4
+    schedule: str = "cosine"
     warmup_steps: int = 1000
+    warmup_poolings: tuple[str, ...] = ("all",)
     weight_decay: float = 0.0
     hidden: tuple[int, ...] = (256, 256, 256)
     action_std: float = 0.1
-    val_fraction: float = 0.1
     multi_seed: bool = True
     eval_every: int = 1000
     device: str = "auto"
@@ -235,7 +241,10 @@ class TrainConfig(_SchemaChecked):
     def __post_init__(self) -> None:
         if not isinstance(self.hidden, tuple):
             object.__setattr__(self, "hidden", tuple(self.hidden) if isinstance(self.hidden, list) else self.hidden)
-        for name in ("lr", "weight_decay", "action_std", "val_fraction"):
+        if isinstance(self.warmup_poolings, str | list):
+            wp = (self.warmup_poolings,) if isinstance(self.warmup_poolings, str) else tuple(self.warmup_poolings)
+            object.__setattr__(self, "warmup_poolings", wp)
+        for name in ("lr", "weight_decay", "action_std"):
             v = getattr(self, name)
             if isinstance(v, int | float) and not isinstance(v, bool) and not math.isfinite(v):
                 raise ValueError(f"TrainConfig.{name}: {v!r} is not a finite number")
@@ -245,6 +254,13 @@ class TrainConfig(_SchemaChecked):
                 f"TrainConfig.warmup_steps: {self.warmup_steps} is more than steps ({self.steps}); "
                 "set train.warmup_steps <= train.steps"
             )
+        if "all" in self.warmup_poolings and len(self.warmup_poolings) > 1:
+            raise ValueError(f"TrainConfig.warmup_poolings: {list(self.warmup_poolings)} mixes 'all' with names; "
+                             "give either [all] or a list of pooling names")  # fmt: skip
+
+    def scheduled(self, pooling: str) -> bool:
+        """Whether ``pooling`` trains with the warm-up and ``schedule`` (else at a constant ``lr``)."""
+        return "all" in self.warmup_poolings or pooling in self.warmup_poolings
 
 
 @dataclass(frozen=True)
@@ -332,7 +348,8 @@ class Configs:
 def build_configs(config: dict[str, Any]) -> Configs:
     """The typed stage configs of a validated config, plus cross-field checks; raises :class:`ConfigError`.
 
-    Errors: a dataclass refusing a value; ``train.batch_size`` above the demonstration frames of a task.
+    Errors: a dataclass refusing a value; ``train.batch_size`` above the demonstration frames of a task;
+    ``train.warmup_poolings`` naming a pooling the run does not train.
     Warnings (returned): too few texture-domain rollouts to show every one of the 30 textures.
     """
     built: dict[str, Any] = {}
@@ -351,6 +368,12 @@ def build_configs(config: dict[str, Any]) -> Configs:
         raise ConfigError(
             f"invalid configuration:\n  - config key 'train.batch_size': {t.batch_size} is more than the "
             f"{frames} demonstration frames of a task (demos.n_episodes x demos.max_steps); lower it"
+        )
+    unknown = [p for p in t.warmup_poolings if p != "all" and p not in config.get("poolings", [])]
+    if unknown:
+        raise ConfigError(
+            f"invalid configuration:\n  - config key 'train.warmup_poolings': {unknown} are not in poolings "
+            f"({config.get('poolings', [])}); name poolings of the run, or [all]"
         )
     n_tex = e.n_rollouts * len(config.get("seeds", [0]))
     if "texture" in e.domains and n_tex < 30:

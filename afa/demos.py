@@ -1,7 +1,10 @@
 """Stage ``demos``: scripted-expert demonstrations of one task, written to ``results/demos/{task}.h5``.
 
-Episode try ``i`` uses the train layout (task, "train", i); only successful episodes are kept, up to
-``n_episodes * max_tries_factor`` tries. Frames are appended to the HDF5 file episode by episode, so memory
+Episode try ``i`` uses the layout (task, split, i): split "train" makes the training demonstrations
+(``n_episodes`` of them, ``results/demos/{task}.h5``), split "val" the validation demonstrations
+(``n_val_episodes``, ``results/demos/{task}-val.h5``), whose layouts no training or evaluation episode uses.
+Only successful episodes are kept, up to ``n * max_tries_factor`` tries. Frames are appended to the HDF5
+file episode by episode, so memory
 stays at one episode whatever the number of demos. The file's layout, writer and reader are in
 :mod:`afa.io.demos`.
 """
@@ -12,13 +15,14 @@ import json
 import logging
 import os
 import time
-from dataclasses import asdict, dataclass
+from dataclasses import asdict
 from importlib import metadata
 from typing import Any
 
 import numpy as np
 
 import afa
+from afa.config import DemoConfig
 from afa.envs import EnvConfig, layout_seed
 from afa.io import atomic_path
 from afa.io import demos as demos_file
@@ -28,33 +32,8 @@ __all__ = ["DemoConfig", "generate_demos"]
 log = logging.getLogger("afa")
 
 
-@dataclass(frozen=True)
-class DemoConfig:
-    """How many demonstrations to collect.
-
-    Args:
-        n_episodes: successful episodes to keep.
-        max_steps: steps of every episode (episodes run their full length, success or not).
-        max_tries_factor: give up after ``n_episodes * max_tries_factor`` tries.
-    """
-
-    n_episodes: int = 25
-    max_steps: int = 175
-    max_tries_factor: int = 3
-
-    def __post_init__(self) -> None:
-        for key in ("n_episodes", "max_steps", "max_tries_factor"):
-            val = getattr(self, key)
-            if isinstance(val, bool) or not isinstance(val, int) or val < 1:
-                raise ValueError(f"DemoConfig.{key} must be a positive integer, got {val!r}")
-
-    @property
-    def max_tries(self) -> int:
-        return self.n_episodes * self.max_tries_factor
-
-
-def _run_episode(env: Any, index: int, max_steps: int) -> dict[str, np.ndarray]:
-    obs = env.reset("train", index)
+def _run_episode(env: Any, split: str, index: int, max_steps: int) -> dict[str, np.ndarray]:
+    obs = env.reset(split, index)
     images, masks, proprio, actions, success = [], [], [], [], []
     for _ in range(max_steps):
         action = env.expert_action()
@@ -74,12 +53,14 @@ def _run_episode(env: Any, index: int, max_steps: int) -> dict[str, np.ndarray]:
 
 
 def generate_demos(
-    cfg: DemoConfig, env_cfg: EnvConfig, out_path: str | os.PathLike, progress: bool = True
+    cfg: DemoConfig, env_cfg: EnvConfig, out_path: str | os.PathLike, progress: bool = True, split: str = "train"
 ) -> dict[str, Any]:
-    """Collect ``cfg.n_episodes`` successful expert episodes of ``env_cfg.task`` into ``out_path``.
+    """Collect ``cfg.n_episodes`` (split "train") or ``cfg.n_val_episodes`` (split "val") successful expert
+    episodes of ``env_cfg.task`` into ``out_path``.
 
     Args:
         cfg: how many episodes, their length and the try budget.
+        split: "train" or "val": whose layouts the episodes use (:func:`afa.envs.layout_seed`).
         env_cfg: task, camera, image size and render quality.
         out_path: the HDF5 file (written to a temporary name, renamed when complete).
         progress: show a tqdm bar on the console.
@@ -97,22 +78,28 @@ def generate_demos(
 
     from afa.envs import VisuomotorEnv
 
+    if split not in ("train", "val"):
+        raise ValueError(f"demonstrations are made on split 'train' or 'val', not {split!r}")
+    n_wanted = cfg.n_episodes if split == "train" else cfg.n_val_episodes
+    if n_wanted < 1:
+        raise ValueError(f"demos.n_val_episodes is {n_wanted}: no validation demonstrations to make")
+    max_tries = n_wanted * cfg.max_tries_factor
     t0 = time.perf_counter()
     kept_tries: list[int] = []
     offsets = [0]
     n_tries = 0
     with atomic_path(out_path) as tmp, h5py.File(tmp, "w") as f, VisuomotorEnv(env_cfg, masks=True) as env:
         demos_file.create_datasets(f, env_cfg.image_size, cfg.max_steps)
-        bar = tqdm(total=cfg.n_episodes, desc=f"demos {env_cfg.task}", unit="demo", disable=not progress)
-        for index in range(cfg.max_tries):
-            ep = _run_episode(env, index, cfg.max_steps)
+        bar = tqdm(total=n_wanted, desc=f"demos {env_cfg.task} ({split})", unit="demo", disable=not progress)
+        for index in range(max_tries):
+            ep = _run_episode(env, split, index, cfg.max_steps)
             n_tries += 1
             ok = bool(ep["success"].any())
             log.info(
                 "%s try %d (layout seed %d): %s",
                 env_cfg.task,
                 index,
-                layout_seed(env_cfg.task, "train", index),
+                layout_seed(env_cfg.task, split, index),
                 "success" if ok else "failure",
             )
             if ok:
@@ -121,24 +108,24 @@ def generate_demos(
                 offsets.append(offsets[-1] + len(ep["actions"]))
                 bar.update(1)
             bar.set_postfix(tries=n_tries)
-            if len(kept_tries) == cfg.n_episodes:
+            if len(kept_tries) == n_wanted:
                 break
         bar.close()
         if not kept_tries:
             raise RuntimeError(f"the scripted expert failed all {n_tries} tries of {env_cfg.task}")
-        if len(kept_tries) < cfg.n_episodes:
+        if len(kept_tries) < n_wanted:
             log.warning(
                 "%s: only %d of %d demos succeeded in %d tries",
                 env_cfg.task,
                 len(kept_tries),
-                cfg.n_episodes,
+                n_wanted,
                 n_tries,
             )
         demos_file.write_index(
             f,
             offsets,
             kept_tries,
-            [layout_seed(env_cfg.task, "train", i) for i in kept_tries],
+            [layout_seed(env_cfg.task, split, i) for i in kept_tries],
             {
                 "task": env_cfg.task,
                 "camera": env_cfg.camera,
@@ -146,7 +133,8 @@ def generate_demos(
                 "shadows": env_cfg.shadows,
                 "multisample": env_cfg.multisample,
                 "n_episodes": len(kept_tries),
-                "n_episodes_requested": cfg.n_episodes,
+                "n_episodes_requested": n_wanted,
+                "split": split,
                 "n_tries": n_tries,
                 "max_steps": cfg.max_steps,
                 "metaworld_version": metadata.version("metaworld"),
@@ -158,6 +146,7 @@ def generate_demos(
     seconds = time.perf_counter() - t0
     stats = {
         "task": env_cfg.task,
+        "split": split,
         "n_episodes": len(kept_tries),
         "n_tries": n_tries,
         "success_rate": len(kept_tries) / n_tries,

@@ -2,9 +2,9 @@
 
 ``train_policies(features, demos, pooling, pooling_params, seeds, cfg, out_dirs)`` reads the feature cache
 (:mod:`afa.io.features`) and the demos (:mod:`afa.io.demos`) once into memory (tokens stay float16 and are
-cast per batch), splits the frames by episode into train and validation (deterministic, the same for every
-seed), and trains every seed in one process through a seed strategy (:mod:`afa.seeds`: stacked parameters
-on a GPU, one after another on a CPU).
+cast per batch), trains on every frame of the demos and, when the validation demonstrations are given
+(``demos.n_val_episodes`` > 0: their own layouts and file), logs their loss. Every seed trains in one
+process through a seed strategy (:mod:`afa.seeds`: stacked parameters on a GPU, one after another on a CPU).
 
 Writes per seed: ``policy.pt`` (:mod:`afa.io.checkpoint`), ``train_curve.csv`` and ``train_curve.png``,
 each atomically (a killed job leaves no file a rerun would trust).
@@ -36,15 +36,24 @@ from afa.pooling import Pooling, create_pooling
 from afa.seeds import make_strategy
 from afa.utils import resolve_device, stable_hash
 
-__all__ = ["TrainConfig", "TrainData", "load_training_data", "fit", "train_policies", "lr_at", "split_episodes"]
+__all__ = ["TrainConfig", "TrainData", "load_training_data", "fit", "train_policies", "lr_at"]
 
 log = logging.getLogger("afa.train")
 
 
-def lr_at(step: int, cfg: TrainConfig) -> float:
-    """Learning rate of (0-based) optimiser step ``step``: linear warm-up, then cosine decay to 0."""
+def lr_at(step: int, cfg: TrainConfig, pooling: str | None = None) -> float:
+    """Learning rate of (0-based) optimiser step ``step``.
+
+    A pooling that ``cfg.scheduled`` (every pooling when ``pooling`` is None) warms up linearly over
+    ``cfg.warmup_steps`` and then follows ``cfg.schedule`` ("cosine": decay to 0 at ``cfg.steps``;
+    "constant": ``cfg.lr``); any other pooling trains at the constant ``cfg.lr``.
+    """
+    if pooling is not None and not cfg.scheduled(pooling):
+        return cfg.lr
     if step < cfg.warmup_steps:
         return cfg.lr * (step + 1) / cfg.warmup_steps
+    if cfg.schedule == "constant":
+        return cfg.lr
     progress = (step - cfg.warmup_steps) / max(1, cfg.steps - cfg.warmup_steps)
     return cfg.lr * 0.5 * (1.0 + math.cos(math.pi * min(1.0, progress)))
 
@@ -106,21 +115,6 @@ def load_training_data(features_path: str | os.PathLike, demos_path: str | os.Pa
         attrs=feats.attrs,
         demos_attrs=demos["attrs"],
     )
-
-
-def split_episodes(episode: np.ndarray, val_fraction: float) -> tuple[np.ndarray, np.ndarray]:
-    """(train frame indices, val frame indices), split by episode, independent of the seed.
-
-    round(val_fraction * E) episodes (at least 1 if val_fraction > 0 and E > 1, never all), evenly spaced
-    over the sorted episode ids, go to validation.
-    """
-    eps = np.unique(episode)
-    n_val = 0
-    if val_fraction > 0 and len(eps) > 1:
-        n_val = int(min(len(eps) - 1, max(1, round(val_fraction * len(eps)))))
-    val_eps = eps[np.round(np.linspace(0, len(eps) - 1, n_val)).astype(int)] if n_val else eps[:0]
-    is_val = np.isin(episode, val_eps)
-    return np.flatnonzero(~is_val), np.flatnonzero(is_val)
 
 
 # -- training -------------------------------------------------------------------------------------------
@@ -206,11 +200,37 @@ def _init_policies(data: TrainData, pooling: str, pooling_params: dict[str, Any]
     return policies
 
 
-def fit(data: TrainData, pooling: str, seeds: Sequence[int], cfg: TrainConfig, pooling_params: dict[str, Any] | None = None,
-        stacked: bool | None = None, progress: bool = True, action_norm: str = "none") -> list[SeedResult]:
-    """Train one policy per seed on ``data``; ``stacked`` (default: several seeds on a GPU) picks the strategy.
+def _concat(data: TrainData, val: TrainData) -> TrainData:
+    """``data`` followed by the frames of ``val`` (same PVR, same token layout: checked)."""
+    if val.global_feat.shape[1:] != data.global_feat.shape[1:] or val.grid != data.grid or (
+        (data.tokens is None) != (val.tokens is None)
+    ) or (data.tokens is not None and val.tokens.shape[1:] != data.tokens.shape[1:]):
+        raise ValueError("the validation features do not have the training features' shapes; rebuild them with "
+                         "the same PVR")  # fmt: skip
+    for key in ("pvr", "weights_sha256"):
+        if key in data.attrs and key in val.attrs and data.attrs[key] != val.attrs[key]:
+            raise ValueError(f"validation features were made with {key} {val.attrs[key]!r}, training features "
+                             f"with {data.attrs[key]!r}; rebuild them with the same PVR")  # fmt: skip
+    cat = torch.cat
+    return TrainData(
+        global_feat=cat([data.global_feat, val.global_feat]),
+        tokens=None if data.tokens is None else cat([data.tokens, val.tokens]),
+        proprio=cat([data.proprio, val.proprio]),
+        actions=cat([data.actions, val.actions]),
+        episode=np.concatenate([data.episode, val.episode + (int(data.episode.max()) + 1 if len(data.episode) else 0)]),
+        grid=data.grid, num_tokens=data.num_tokens, attrs=data.attrs, demos_attrs=data.demos_attrs,
+    )
 
-    ``action_norm`` is one of :data:`ACTION_NORMS`; the policies store it and un-normalise in ``act``.
+
+def fit(data: TrainData, pooling: str, seeds: Sequence[int], cfg: TrainConfig, pooling_params: dict[str, Any] | None = None,
+        stacked: bool | None = None, progress: bool = True, action_norm: str = "none",
+        val_data: TrainData | None = None) -> list[SeedResult]:
+    """Train one policy per seed on every frame of ``data``; ``stacked`` (default: several seeds on a GPU)
+    picks the strategy.
+
+    ``val_data`` (frames of other episodes, e.g. the validation demonstrations) gives the curve's
+    validation loss; without it the validation loss is NaN. ``action_norm`` is one of :data:`ACTION_NORMS`;
+    the policies store it and un-normalise in ``act``.
     """
     if action_norm not in ACTION_NORMS:
         raise ValueError(f"unknown action_norm {action_norm!r}; allowed: {', '.join(ACTION_NORMS)}")
@@ -219,9 +239,13 @@ def fit(data: TrainData, pooling: str, seeds: Sequence[int], cfg: TrainConfig, p
         raise ValueError(f"seeds must be distinct and non-empty, got {seeds}")
     device = torch.device(resolve_device(cfg.device))
     stacked = (len(seeds) > 1 and device.type == "cuda") if stacked is None else stacked
-    train_idx, val_idx = split_episodes(data.episode, cfg.val_fraction)
-    if len(train_idx) == 0:
+    if len(data.actions) == 0:
         raise ValueError("no training frames")
+    train_idx = np.arange(len(data.actions))
+    val_idx = train_idx[:0]
+    if val_data is not None and len(val_data.actions):
+        data = _concat(data, val_data)  # the validation frames after the training ones; never trained on
+        val_idx = np.arange(len(train_idx), len(data.actions))
     policies = _init_policies(data, pooling, dict(pooling_params or {}), seeds, cfg, train_idx, device, action_norm)
     inputs = _Inputs(data, policies[0].pooling.uses_tokens, device, policies[0])
     strategy = make_strategy(policies, cfg.lr, cfg.weight_decay, stacked)
@@ -230,7 +254,7 @@ def fit(data: TrainData, pooling: str, seeds: Sequence[int], cfg: TrainConfig, p
     curves: list[list[dict[str, float]]] = [[] for _ in seeds]
     run_sum, run_n, t0 = torch.zeros(len(seeds), dtype=torch.float64, device=device), 0, time.perf_counter()
     for step in range(cfg.steps):
-        lr = lr_at(step, cfg)
+        lr = lr_at(step, cfg, pooling)
         idx = train_idx_t[torch.stack([b.next() for b in samplers]).to(device)]  # (S, B)
         losses = strategy.step([inputs.gather(idx[k]) for k in range(len(seeds))], lr)
         if not bool(torch.isfinite(losses).all()):
@@ -306,6 +330,8 @@ def train_policies(
     progress: bool = True,
     stacked: bool | None = None,
     action_norm: str = "none",
+    val_features_path: str | os.PathLike | None = None,
+    val_demos_path: str | os.PathLike | None = None,
 ) -> list[dict[str, Any]]:
     """Train ``pooling`` policies for every seed on one (PVR, task) feature cache; one output folder per seed.
 
@@ -317,6 +343,9 @@ def train_policies(
         stacked: stack all seeds in one vmapped model (default: several seeds on a GPU).
         action_norm: "none" (sim actions in [-1, 1]) or "minmax" (see ``fit``); recorded in the checkpoint
             only when it is not "none", together with the demos' ``lerobot`` attribute (names, fps, camera).
+        val_features_path, val_demos_path: the validation demonstrations (results/demos/{task}-val.h5) and
+            their features (results/features/{pvr}/{task}-val.h5), both or neither; they give the validation
+            loss only. Training uses every frame of ``demos_path``.
     Returns:
         per seed, the checkpoint config (includes the final train/validation losses).
     Raises:
@@ -327,9 +356,14 @@ def train_policies(
         raise ValueError(f"{len(seeds)} seeds but {len(out_dirs)} output folders")
     pooling_params = dict(pooling_params or {})
     probe = _probe(features_path, pooling, pooling_params)
+    if (val_features_path is None) != (val_demos_path is None):
+        raise ValueError("give both val_features_path and val_demos_path, or neither")
     data = load_training_data(features_path, demos_path, need_tokens=probe.uses_tokens)
-    results = fit(data, pooling, seeds, cfg, pooling_params, stacked=stacked, progress=progress, action_norm=action_norm)
-    train_idx, val_idx = split_episodes(data.episode, cfg.val_fraction)
+    val = None
+    if val_features_path is not None:
+        val = load_training_data(val_features_path, val_demos_path, need_tokens=probe.uses_tokens)
+    results = fit(data, pooling, seeds, cfg, pooling_params, stacked=stacked, progress=progress,
+                  action_norm=action_norm, val_data=val)  # fmt: skip
     task = data.demos_attrs.get("task") or Path(features_path).stem
     pvr = data.attrs.get("pvr") or Path(features_path).parent.name
     configs = []
@@ -343,8 +377,10 @@ def train_policies(
             "feature_tokens": data.num_tokens,
             "features_attrs": {k: data.attrs[k] for k in features_file.CHECKPOINT_ATTRS if k in data.attrs},
             "train": {**asdict(cfg), "hidden": list(cfg.hidden)},
-            "train_frames": int(len(train_idx)),
-            "val_episodes": sorted(int(e) for e in np.unique(data.episode[val_idx])),
+            "train_frames": int(len(data.actions)),
+            "train_episodes": int(len(np.unique(data.episode))),
+            "val_frames": int(len(val.actions)) if val is not None else 0,
+            "val_episodes": int(len(np.unique(val.episode))) if val is not None else 0,
             "final_train_loss": last["train_loss"],
             "final_val_loss": last["val_loss"],
             "afa_version": afa.__version__,

@@ -70,7 +70,7 @@ _PROC_CODE = (
     "import sys, torch; torch.set_num_threads(int(sys.argv[5]));"
     "from afa.train import TrainConfig, train_policies;"
     "cfg = TrainConfig(steps=int(sys.argv[4]), batch_size=128, warmup_steps=0,"
-    " eval_every=int(sys.argv[4]), val_fraction=0.1);"
+    " eval_every=int(sys.argv[4]));"
     "train_policies(sys.argv[1], sys.argv[2], sys.argv[3], [int(sys.argv[6])], cfg, [sys.argv[7]], progress=False)"
 )
 
@@ -118,7 +118,7 @@ def main() -> None:
     ap.add_argument("--skip-processes", action="store_true", help="skip the one-process-per-seed runs")
     args = ap.parse_args()
     torch.set_num_threads(args.threads)
-    cfg = TrainConfig(steps=args.steps, batch_size=128, warmup_steps=0, eval_every=args.steps, val_fraction=0.1)
+    cfg = TrainConfig(steps=args.steps, batch_size=128, warmup_steps=0, eval_every=args.steps)
     print(f"torch {torch.__version__}, {args.threads} threads, batch 128, {args.steps} steps, {args.frames} frames")
     print("| size | pooling | steps/s memory | steps/s cache (incl. load) | load s | ratio | "
           "loop share of cache run | 5 seeds stacked s | 5 seeds in-process loop s | 5 processes s | "

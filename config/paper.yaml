@@ -13,11 +13,12 @@ demos:
   n_episodes: 25
   max_steps: 175
   max_tries_factor: 3
+  n_val_episodes: 0   # the paper: no validation loss
 pvrs: [mae, vc1, dino, ibot, dinov2, vit, clip, mocov2, densecl, swav, vicregl, vfs, vip, r3m, dinov3]
 poolings: [global, ss, tl, afa]
 pooling_params:
-  ss: {keypoints: 32}
-  tl: {num_tokens: 8}
+  ss: {keypoints: 32, temperature: 1.0, learnable_temperature: true}
+  tl: {num_tokens: 8, conv_layers: 4, out_dim: null}
   afa: {head_dim: 64}
 seeds: [0, 1, 2, 3, 4]
 weights_dir: resources/weights
@@ -28,11 +29,12 @@ train:
   steps: 80000
   batch_size: 128
   lr: 0.0001
+  schedule: cosine
   warmup_steps: 1000
+  warmup_poolings: [all]
   weight_decay: 0.0
   hidden: [256, 256, 256]
   action_std: 0.1
-  val_fraction: 0.1
   multi_seed: true
   device: auto
 evaluate:

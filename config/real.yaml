@@ -27,7 +27,6 @@ train:
   weight_decay: 0.0
   hidden: [256, 256, 256]
   action_std: 0.1
-  val_fraction: 0.1
   multi_seed: true
   device: auto
 real_datasets:

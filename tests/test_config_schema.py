@@ -7,7 +7,7 @@ from pathlib import Path
 import pytest
 import yaml
 
-from afa.config import ConfigError, load_config, load_schema, validate_config
+from afa.config import ConfigError, build_configs, load_config, load_schema, validate_config
 
 ROOT = Path(__file__).resolve().parents[1]
 SCHEMA_PATH = ROOT / "workflow" / "schemas" / "config.schema.yaml"
@@ -53,8 +53,39 @@ def test_paper_grid_is_the_paper(schema):
     cfg = load_config(ROOT / "config" / "paper.yaml", SCHEMA_PATH)
     assert len(cfg["tasks"]) == 10 and len(cfg["pvrs"]) == 15 and len(cfg["seeds"]) == 5
     assert cfg["poolings"] == ["global", "ss", "tl", "afa"]
-    assert cfg["demos"] == {"n_episodes": 25, "max_steps": 175, "max_tries_factor": 3}
-    assert cfg["train"]["steps"] == 80_000
+    assert cfg["demos"] == {"n_episodes": 25, "max_steps": 175, "max_tries_factor": 3, "n_val_episodes": 0}
+    assert cfg["train"]["steps"] == 80_000 and cfg["train"]["batch_size"] == 128
+    assert cfg["train"]["schedule"] == "cosine" and cfg["train"]["warmup_steps"] > 0
+
+
+# Protocol values the paper gives in passing or not at all: each is a key, and its description gives a reason.
+PROTOCOL_KEYS = [("camera",), ("image_size",), ("evaluate", "max_steps"), ("evaluate", "n_rollouts"),
+                 ("train", "lr"), ("train", "steps"), ("train", "schedule"), ("train", "warmup_steps"),
+                 ("train", "warmup_poolings"), ("train", "hidden"), ("train", "action_std"),
+                 ("train", "weight_decay"), ("demos", "n_val_episodes"), ("pooling_params", "ss"),
+                 ("pooling_params", "tl"), ("pooling_params", "afa")]  # fmt: skip
+
+
+@pytest.mark.parametrize("path", PROTOCOL_KEYS, ids=".".join)
+def test_protocol_keys_say_why(schema, path):
+    node = schema
+    for key in path:
+        node = node["properties"][key]
+    text = node["description"].lower()
+    assert "paper" in text, f"{'.'.join(path)}: the description must say what the paper gives"
+    assert any(w in text for w in ("chosen", "as the", "default", "same", "so that", "matches", ":", "(")), path
+    paper = load_config(ROOT / "config" / "paper.yaml", SCHEMA_PATH)
+    value = paper
+    for key in path:
+        value = value[key]
+    assert value is not None
+
+
+def test_paper_grid_sets_the_pooling_hyper_parameters(schema):
+    params = load_config(ROOT / "config" / "paper.yaml", SCHEMA_PATH)["pooling_params"]
+    assert params["ss"] == {"keypoints": 32, "temperature": 1.0, "learnable_temperature": True}
+    assert params["tl"] == {"num_tokens": 8, "conv_layers": 4, "out_dim": None}
+    assert params["afa"] == {"head_dim": 64}
 
 
 def test_defaults_are_filled(schema):
@@ -211,3 +242,11 @@ def test_pooling_params_are_the_constructor_arguments():
     check_params("tl", {"num_tokens": 8})
     with pytest.raises(ValueError, match=r"pooling_params.tl: unknown argument\(s\) \['tokens'\].*num_tokens"):
         check_params("tl", {"tokens": 8})
+
+
+def test_warmup_poolings_must_be_poolings_of_the_run(default_config):
+    cfg = validate_config(dict(default_config, train=dict(default_config.get("train", {}), warmup_poolings=["afa"])))
+    assert build_configs(cfg).train.scheduled("afa") and not build_configs(cfg).train.scheduled("ss")
+    bad = validate_config(dict(default_config, train=dict(default_config.get("train", {}), warmup_poolings=["attn"])))
+    with pytest.raises(ConfigError, match="warmup_poolings.*attn"):
+        build_configs(bad)

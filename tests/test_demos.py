@@ -16,11 +16,36 @@ CFG = DemoConfig(n_episodes=2, max_steps=70, max_tries_factor=2)
 ENV = EnvConfig("button-press-wall-v3", image_size=48, shadows=False)
 
 
-@pytest.mark.parametrize("key", ["n_episodes", "max_steps", "max_tries_factor"])
-@pytest.mark.parametrize("bad", [0, -3, 2.5, True])
+@pytest.mark.parametrize("key", ["n_episodes", "max_steps", "max_tries_factor", "n_val_episodes"])
+@pytest.mark.parametrize("bad", [-3, 2.5, True])
 def test_demo_config_rejects_bad_values(key, bad):
     with pytest.raises(ValueError, match=key):
         DemoConfig(**{key: bad})
+
+
+@pytest.mark.parametrize("key", ["n_episodes", "max_steps", "max_tries_factor"])
+def test_demo_config_rejects_zero(key):
+    with pytest.raises(ValueError, match=key):
+        DemoConfig(**{key: 0})
+
+
+def test_validation_demos_use_their_own_layouts(tmp_path, two_runs):
+    cfg = DemoConfig(n_episodes=2, max_steps=70, max_tries_factor=2, n_val_episodes=1)
+    stats = generate_demos(cfg, ENV, tmp_path / "val.h5", progress=False, split="val")
+    assert stats["split"] == "val" and stats["n_episodes"] == 1
+    train_path = two_runs[1][0]
+    with h5py.File(tmp_path / "val.h5", "r") as v, h5py.File(train_path, "r") as t:
+        assert v.attrs["split"] == "val" and v.attrs["n_episodes_requested"] == 1
+        seeds = v["episodes/layout_seed"][:]
+        np.testing.assert_array_equal(seeds, [layout_seed(ENV.task, "val", int(i)) for i in v["episodes/layout_index"][:]])
+        assert not set(seeds) & set(t["episodes/layout_seed"][:])
+        # another layout, so another first frame than every training episode's
+        first = v["images"][0]
+        assert all(not np.array_equal(first, t["images"][o]) for o in t["episodes/offsets"][:-1])
+    with pytest.raises(ValueError, match="n_val_episodes is 0"):
+        generate_demos(CFG, ENV, tmp_path / "none.h5", progress=False, split="val")
+    with pytest.raises(ValueError, match="'train' or 'val'"):
+        generate_demos(cfg, ENV, tmp_path / "eval.h5", progress=False, split="eval")
 
 
 @pytest.fixture(scope="module")
@@ -65,7 +90,9 @@ def test_schema(two_runs):
         assert (a["task"], a["camera"], a["image_size"]) == (ENV.task, "corner", 48)
         assert a["n_tries"] == stats["n_tries"] >= e and a["max_steps"] == 70
         assert a["metaworld_version"] == "3.1.1" and a["mujoco_version"].startswith("3.")
-        assert json.loads(a["config"])["demos"] == {"n_episodes": 2, "max_steps": 70, "max_tries_factor": 2}
+        assert json.loads(a["config"])["demos"] == {"n_episodes": 2, "max_steps": 70, "max_tries_factor": 2,
+                                                    "n_val_episodes": 0}
+        assert a["split"] == "train"
         assert "afa_version" in a
 
 

@@ -1,4 +1,5 @@
-"""Training stage: multi-seed == single-seed, determinism, validation split, bad input, outputs."""
+"""Training stage: multi-seed == single-seed, determinism, every demo trained on, validation demos, schedule,
+bad input, outputs."""
 
 from __future__ import annotations
 
@@ -12,12 +13,13 @@ import torch
 
 from afa.policy import load_policy
 from afa.pooling import list_poolings
-from afa.train import TrainConfig, fit, load_training_data, lr_at, split_episodes, train_policies
+from afa.train import TrainConfig, fit, load_training_data, lr_at, train_policies
 
 C, GRID, EPISODES, STEPS_PER_EP = 16, (3, 4), 6, 20
 
 
-def write_synthetic(tmp_path, *, grid=GRID, c=C, episodes=EPISODES, steps=STEPS_PER_EP, seed=0, tokens_l=None):
+def write_synthetic(tmp_path, *, grid=GRID, c=C, episodes=EPISODES, steps=STEPS_PER_EP, seed=0, tokens_l=None,
+                    name=""):
     """A feature cache + demos pair in the design's layout, with actions a smooth function of the inputs."""
     rng = np.random.default_rng(seed)
     n = episodes * steps
@@ -29,7 +31,7 @@ def write_synthetic(tmp_path, *, grid=GRID, c=C, episodes=EPISODES, steps=STEPS_
     actions = np.tanh(glob @ w + 0.3 * proprio).astype(np.float32)
     episode = np.repeat(np.arange(episodes), steps).astype(np.int32)
     step = np.tile(np.arange(steps), episodes).astype(np.int32)
-    feat, demos = tmp_path / "feat.h5", tmp_path / "demos.h5"
+    feat, demos = tmp_path / f"feat{name}.h5", tmp_path / f"demos{name}.h5"
     with h5py.File(feat, "w") as f:
         f["global"], f["tokens"], f["episode"], f["step"] = glob, tokens, episode, step
         f.attrs.update(pvr="synthetic", label="Synthetic", random_init=True, embed_dim=c, grid=np.array(grid),
@@ -41,8 +43,7 @@ def write_synthetic(tmp_path, *, grid=GRID, c=C, episodes=EPISODES, steps=STEPS_
 
 
 def small_cfg(**kw) -> TrainConfig:
-    base = dict(steps=30, batch_size=16, lr=3e-3, warmup_steps=5, hidden=(32, 32, 32), val_fraction=0.2,
-                eval_every=10, device="cpu")
+    base = dict(steps=30, batch_size=16, lr=3e-3, warmup_steps=5, hidden=(32, 32, 32), eval_every=10, device="cpu")
     base.update(kw)
     return TrainConfig(**base)
 
@@ -55,9 +56,10 @@ PARAMS = {"global": {}, "ss": {"keypoints": 4}, "tl": {"num_tokens": 2}, "afa": 
 def test_multi_seed_matches_single_seed(tmp_path, pooling):
     feat, demos = write_synthetic(tmp_path)
     data = load_training_data(feat, demos)
+    val = load_training_data(*write_synthetic(tmp_path, episodes=2, seed=1, name="-val"))
     cfg = small_cfg()
-    together = fit(data, pooling, [3, 7, 11], cfg, PARAMS[pooling], stacked=True, progress=False)
-    alone = fit(data, pooling, [7], cfg, PARAMS[pooling], stacked=False, progress=False)[0]
+    together = fit(data, pooling, [3, 7, 11], cfg, PARAMS[pooling], stacked=True, progress=False, val_data=val)
+    alone = fit(data, pooling, [7], cfg, PARAMS[pooling], stacked=False, progress=False, val_data=val)[0]
     a, b = together[1].policy.state_dict(), alone.policy.state_dict()
     # Batched (vmapped) kernels may sum in another order than the unbatched ones. On the development
     # machine global/ss/afa come out bit-identical and tl (its conv is batched as a grouped conv) within
@@ -75,10 +77,11 @@ def test_multi_seed_matches_single_seed(tmp_path, pooling):
 def test_same_seed_same_weights_bit_for_bit(tmp_path, stacked):
     feat, demos = write_synthetic(tmp_path)
     data = load_training_data(feat, demos)
+    val = load_training_data(*write_synthetic(tmp_path, episodes=2, seed=1, name="-val"))
     cfg = small_cfg(steps=10)
     seeds = [1, 2] if stacked else [1]
-    r1 = fit(data, "afa", seeds, cfg, PARAMS["afa"], stacked=stacked, progress=False)
-    r2 = fit(data, "afa", seeds, cfg, PARAMS["afa"], stacked=stacked, progress=False)
+    r1 = fit(data, "afa", seeds, cfg, PARAMS["afa"], stacked=stacked, progress=False, val_data=val)
+    r2 = fit(data, "afa", seeds, cfg, PARAMS["afa"], stacked=stacked, progress=False, val_data=val)
     for x, y in zip(r1, r2):
         sa, sb = x.policy.state_dict(), y.policy.state_dict()
         assert all(torch.equal(sa[k], sb[k]) for k in sa)
@@ -88,7 +91,7 @@ def test_same_seed_same_weights_bit_for_bit(tmp_path, stacked):
 def test_overfits_tiny_dataset(tmp_path):
     feat, demos = write_synthetic(tmp_path, episodes=2, steps=16)
     data = load_training_data(feat, demos)
-    cfg = small_cfg(steps=300, batch_size=32, lr=3e-3, warmup_steps=10, val_fraction=0.0, eval_every=50,
+    cfg = small_cfg(steps=300, batch_size=32, lr=3e-3, warmup_steps=10, eval_every=50,
                     hidden=(64, 64, 64))
     res = fit(data, "global", [0], cfg, progress=False)[0]
     first, last = res.curve[0]["train_loss"], res.curve[-1]["train_loss"]
@@ -103,7 +106,9 @@ def test_train_policies_writes_outputs(tmp_path):
     feat, demos = write_synthetic(tmp_path)
     cfg = small_cfg(steps=20)
     outs = [tmp_path / "out" / f"seed{s}" for s in (0, 1)]
-    configs = train_policies(feat, demos, "ss", [0, 1], cfg, outs, pooling_params=PARAMS["ss"], progress=False)
+    vfeat, vdemos = write_synthetic(tmp_path, episodes=2, seed=1, name="-val")
+    configs = train_policies(feat, demos, "ss", [0, 1], cfg, outs, pooling_params=PARAMS["ss"], progress=False,
+                             val_features_path=vfeat, val_demos_path=vdemos)
     for s, out, cfg_s in zip((0, 1), outs, configs):
         assert {p.name for p in out.iterdir()} == {"policy.pt", "train_curve.csv", "train_curve.png"}
         policy, config = load_policy(out / "policy.pt")
@@ -120,16 +125,85 @@ def test_train_policies_writes_outputs(tmp_path):
     assert not list((tmp_path / "out").rglob(".*tmp*"))
 
 
-def test_validation_split_by_episode_is_deterministic():
-    episode = np.repeat(np.arange(10), 5)
-    tr, va = split_episodes(episode, 0.2)
-    tr2, va2 = split_episodes(episode, 0.2)
-    assert np.array_equal(va, va2) and np.array_equal(tr, tr2)
-    assert set(np.unique(episode[va])) == {0, 9}
-    assert not set(episode[tr]) & set(episode[va])
-    assert len(tr) + len(va) == len(episode)
-    assert len(split_episodes(episode, 0.0)[1]) == 0
-    assert len(split_episodes(np.zeros(5, int), 0.5)[1]) == 0  # one episode: never all to validation
+def test_training_uses_every_demo_episode(tmp_path):
+    feat, demos = write_synthetic(tmp_path)
+    data = load_training_data(feat, demos)
+    outs = [tmp_path / "out"]
+    [config] = train_policies(feat, demos, "global", [0], small_cfg(steps=4, warmup_steps=0, eval_every=2), outs,
+                                progress=False)
+    assert config["train_frames"] == EPISODES * STEPS_PER_EP and config["train_episodes"] == EPISODES
+    assert config["val_frames"] == 0 and config["val_episodes"] == 0
+    # the proprioception statistics come from every episode, none held out
+    _, ck = load_policy(outs[0] / "policy.pt")
+    np.testing.assert_allclose(ck["proprio_mean"], data.proprio.mean(0).numpy(), rtol=1e-5, atol=1e-6)
+    # no validation demos: no validation loss
+    rows = list(csv.DictReader(open(outs[0] / "train_curve.csv")))
+    assert rows and all(math.isnan(float(r["val_loss"])) for r in rows)
+
+
+def test_validation_demos_change_no_weight(tmp_path):
+    feat, demos = write_synthetic(tmp_path)
+    data = load_training_data(feat, demos)
+    val = load_training_data(*write_synthetic(tmp_path, episodes=2, seed=1, name="-val"))
+    cfg = small_cfg(steps=12, eval_every=4)
+    [a] = fit(data, "afa", [0], cfg, PARAMS["afa"], stacked=False, progress=False)
+    [b] = fit(data, "afa", [0], cfg, PARAMS["afa"], stacked=False, progress=False, val_data=val)
+    sa, sb = a.policy.state_dict(), b.policy.state_dict()
+    assert all(torch.equal(sa[k], sb[k]) for k in sa)
+    assert [r["train_loss"] for r in a.curve] == [r["train_loss"] for r in b.curve]
+    # the validation loss is the policy's mean action MSE on the validation frames
+    with torch.no_grad():
+        pred = b.policy(val.tokens.float(), val.global_feat, val.proprio)
+    assert b.curve[-1]["val_loss"] == pytest.approx(float(((pred - val.actions) ** 2).mean()), rel=1e-4)
+
+
+def test_validation_features_of_another_pvr_are_refused(tmp_path):
+    feat, demos = write_synthetic(tmp_path)
+    vfeat, vdemos = write_synthetic(tmp_path, episodes=2, seed=1, c=C + 4, name="-val")
+    with pytest.raises(ValueError, match="validation features"):
+        train_policies(feat, demos, "global", [0], small_cfg(steps=2, warmup_steps=0), [tmp_path / "o"], progress=False,
+                       val_features_path=vfeat, val_demos_path=vdemos)
+    with pytest.raises(ValueError, match="both"):
+        train_policies(feat, demos, "global", [0], small_cfg(steps=2, warmup_steps=0), [tmp_path / "o"], progress=False,
+                       val_features_path=vfeat)
+
+
+def _reference_lr(step, steps, warmup, lr, schedule):
+    """The schedule written out: linear warm-up to lr over `warmup` steps, then cosine to 0 or constant."""
+    if step < warmup:
+        return lr * (step + 1) / warmup
+    if schedule == "constant":
+        return lr
+    t = (step - warmup) / (steps - warmup)
+    return lr * (1 + math.cos(math.pi * t)) / 2
+
+
+@pytest.mark.parametrize("schedule", ["cosine", "constant"])
+def test_lr_at_follows_the_schedule_key(schedule):
+    cfg = TrainConfig(steps=200, warmup_steps=20, lr=0.5, schedule=schedule)
+    for step in range(200):
+        assert lr_at(step, cfg) == pytest.approx(_reference_lr(step, 200, 20, 0.5, schedule), abs=1e-12)
+    if schedule == "constant":
+        assert lr_at(150, cfg) == 0.5
+
+
+def test_warmup_poolings_limits_the_schedule_to_those_poolings():
+    cfg = TrainConfig(steps=100, warmup_steps=10, lr=1.0, warmup_poolings=["afa"])
+    assert [lr_at(s, cfg, "afa") for s in (0, 55)] == pytest.approx([0.1, 0.5])
+    assert [lr_at(s, cfg, "ss") for s in (0, 55, 99)] == [1.0, 1.0, 1.0]
+    every = TrainConfig(steps=100, warmup_steps=10, lr=1.0)
+    assert every.warmup_poolings == ("all",) and lr_at(0, every, "ss") == pytest.approx(0.1)
+
+
+def test_fit_steps_at_the_pooling_s_learning_rate(tmp_path):
+    feat, demos = write_synthetic(tmp_path)
+    data = load_training_data(feat, demos)
+    cfg = small_cfg(steps=20, eval_every=5, warmup_steps=10, warmup_poolings=["afa"])
+    [ss] = fit(data, "ss", [0], cfg, PARAMS["ss"], stacked=False, progress=False)
+    [af] = fit(data, "afa", [0], cfg, PARAMS["afa"], stacked=False, progress=False)
+    assert [r["lr"] for r in ss.curve] == [cfg.lr] * 4
+    assert [r["lr"] for r in af.curve] == pytest.approx([_reference_lr(s - 1, 20, 10, cfg.lr, "cosine")
+                                                         for s in (5, 10, 15, 20)])  # fmt: skip
 
 
 def test_lr_schedule():
@@ -140,8 +214,9 @@ def test_lr_schedule():
 
 
 @pytest.mark.parametrize(
-    "kw", [dict(steps=0), dict(batch_size=-1), dict(lr=0.0), dict(warmup_steps=10, steps=5), dict(val_fraction=1.0),
-           dict(hidden=()), dict(action_std=0), dict(device="tpu"), dict(steps=20.0), dict(lr=float("nan"))]
+    "kw", [dict(steps=0), dict(batch_size=-1), dict(lr=0.0), dict(warmup_steps=10, steps=5), dict(schedule="linear"),
+           dict(warmup_poolings=["all", "afa"]), dict(warmup_poolings=[]), dict(hidden=()), dict(action_std=0),
+           dict(device="tpu"), dict(steps=20.0), dict(lr=float("nan"))]
 )
 def test_config_validation(kw):
     with pytest.raises(ValueError, match="TrainConfig"):

@@ -41,7 +41,10 @@ CAMERAS: tuple[str, ...] = (
 #: Cameras whose raw render is upside down (rotated 180 degrees to make it upright).
 UPSIDE_DOWN_CAMERAS: frozenset[str] = frozenset({"corner", "corner2", "corner3", "corner4"})
 
-SPLITS: tuple[str, ...] = ("train", "eval")
+#: Layout splits: demonstrations ("train"), evaluation rollouts ("eval") and validation demonstrations ("val").
+SPLITS: tuple[str, ...] = ("train", "eval", "val")
+#: (bit 62, bit 30) of a layout seed for each split: train and eval seeds are those of the two-split encoding.
+_SPLIT_BITS: dict[str, tuple[int, int]] = {"train": (0, 0), "eval": (1, 0), "val": (0, 1)}
 
 #: Per-pixel labels of the simulator masks.
 MASK_LABELS: dict[int, str] = {0: "scene", 1: "robot", 2: "object"}
@@ -81,11 +84,13 @@ class EnvConfig:
 def layout_seed(task: str, split: str, index: int) -> int:
     """The seed of the object layout of episode ``index`` of ``split`` for ``task``.
 
-    Injective in (task, split, index) for index < 2**31: bit 62 is the split, bits 31-61 a hash of the
-    task and bits 0-30 the index, so train and eval layouts never share a seed.
+    Injective in (task, split, index) for index < 2**30: bits 62 and 30 code the split (train 00, eval 10,
+    val 01), bits 31-61 are a hash of the task and bits 0-29 the index, so no two splits share a seed
+    (validation demonstrations never see a training or an evaluation layout). Fits an int64.
     """
     if split not in SPLITS:
         raise ValueError(f"unknown split {split!r}; valid splits: {', '.join(SPLITS)}")
-    if not 0 <= int(index) < 2**31:
-        raise ValueError(f"episode index must be in [0, 2**31), got {index}")
-    return (SPLITS.index(split) << 62) | (stable_hash("layout", task) << 31) | int(index)
+    if not 0 <= int(index) < 2**30:
+        raise ValueError(f"episode index must be in [0, 2**30), got {index}")
+    hi, lo = _SPLIT_BITS[split]
+    return (hi << 62) | (stable_hash("layout", task) << 31) | (lo << 30) | int(index)

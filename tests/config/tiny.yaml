@@ -3,14 +3,14 @@ tasks: [button-press-wall-v3]
 camera: corner
 image_size: 64
 render: {shadows: false, multisample: false}
-demos: {n_episodes: 2, max_steps: 175, max_tries_factor: 3}
+demos: {n_episodes: 2, max_steps: 175, max_tries_factor: 3, n_val_episodes: 1}
 pvrs: [efficientnet_lite0, random_vit_t16]
 poolings: [global, ss, tl, afa]
 pooling_params: {ss: {keypoints: 8}, tl: {num_tokens: 4}, afa: {head_dim: 64}}
 seeds: [0, 1]
 weights_dir: resources/weights
 features: {batch_size: 16, device: cpu}
-train: {steps: 20, batch_size: 32, lr: 0.001, warmup_steps: 5, hidden: [32, 32, 32], val_fraction: 0.5,
+train: {steps: 20, batch_size: 32, lr: 0.001, warmup_steps: 5, hidden: [32, 32, 32],
         multi_seed: true, device: cpu}
 evaluate: {domains: [id, lighting, texture], n_rollouts: 1, max_steps: 6, n_envs: 1, max_failed_fraction: 0.0,
            device: cpu}

@@ -10,7 +10,7 @@ import torch
 
 from afa.policy import Policy, load_policy, save_policy
 from afa.pooling import create_pooling
-from afa.train import TrainConfig, TrainData, fit, split_episodes
+from afa.train import TrainConfig, TrainData, fit
 
 
 def _policy(action_dim: int = 3) -> Policy:
@@ -71,11 +71,19 @@ def _joint_data(seed: int = 0) -> TrainData:
 
 
 def test_fit_with_minmax_learns_joint_targets_from_training_split_only():
-    data = _joint_data()
-    cfg = TrainConfig(steps=300, batch_size=32, lr=3e-3, warmup_steps=10, hidden=(64, 64), val_fraction=0.2,
-                      eval_every=100)
-    train_idx, _ = split_episodes(data.episode, cfg.val_fraction)
-    [res] = fit(data, "global", [0], cfg, stacked=False, progress=False, action_norm="minmax")
+    full = _joint_data()
+    cfg = TrainConfig(steps=300, batch_size=32, lr=3e-3, warmup_steps=10, hidden=(64, 64), eval_every=100)
+    train_idx = np.flatnonzero(full.episode < 5)
+    val_idx = np.flatnonzero(full.episode == 5)
+
+    def subset(idx, scale=1.0):
+        return TrainData(global_feat=full.global_feat[idx], tokens=None, proprio=full.proprio[idx],
+                         actions=full.actions[idx] * scale, episode=full.episode[idx])
+
+    # validation actions far outside the training range: the norm must ignore them
+    data, val = subset(train_idx), subset(val_idx, 3.0)
+    [res] = fit(data, "global", [0], cfg, stacked=False, progress=False, action_norm="minmax", val_data=val)
+    train_idx = np.arange(len(train_idx))
     a_train = data.actions[train_idx]
     assert torch.allclose(res.policy.action_center, (a_train.amax(0) + a_train.amin(0)) / 2)
     assert torch.allclose(res.policy.action_scale, (a_train.amax(0) - a_train.amin(0)) / 2)

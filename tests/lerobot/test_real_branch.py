@@ -41,7 +41,7 @@ def trained(tiny_so101, tmp_path_factory):
         feats = root / "features" / PVR / f"{name}.h5"
         extract_features(PVR, demos, feats, batch_size=16, device="cpu", progress=False)
         paths[split] = (demos, feats)
-    cfg = TrainConfig(steps=60, batch_size=16, lr=3e-3, warmup_steps=5, hidden=(32, 32), val_fraction=0.0,
+    cfg = TrainConfig(steps=60, batch_size=16, lr=3e-3, warmup_steps=5, hidden=(32, 32),
                       eval_every=30, device="cpu")
     policies = {}
     for pooling in ("global", "afa"):

@@ -88,7 +88,7 @@ def test_real_target_runs_end_to_end(tiny_so101, tmp_path):
     config = {**_config(tiny_so101),
               "features": {"batch_size": 16, "device": "cpu"},
               "train": {"steps": 20, "batch_size": 16, "lr": 0.003, "warmup_steps": 5, "hidden": [32, 32],
-                        "val_fraction": 0.0, "device": "cpu"},
+                        "device": "cpu"},
               "lerobot": {"bootstrap_reps": 100, "attention_frames": 2}}
     res = _dry_run(tmp_path, config, "real", run=True)
     assert res.returncode == 0, (res.stdout[-3000:], res.stderr[-6000:])

@@ -38,6 +38,7 @@ PVRS = config["pvrs"]
 POOLINGS = config["poolings"]
 SEEDS = config["seeds"]
 DOMAINS = config["evaluate"]["domains"]
+N_VAL_EPISODES = config["demos"]["n_val_episodes"]
 
 
 def _pooling_facts():
@@ -87,6 +88,16 @@ ENV = {
 
 def env_params(wildcards):
     return dict(ENV, task=wildcards.task)
+
+
+def val_inputs(wildcards):
+    """The validation demonstrations and their features, when demos.n_val_episodes > 0 (else none)."""
+    if not N_VAL_EPISODES:
+        return {}
+    return {
+        "val_features": f"results/features/{wildcards.pvr}/{wildcards.task}-val.h5",
+        "val_demos": f"results/demos/{wildcards.task}-val.h5",
+    }
 
 
 def pooling_params(wildcards):

@@ -1,5 +1,6 @@
 rule demos:
-    """Successful scripted-expert demonstrations of one task, with simulator masks per frame."""
+    """Successful scripted-expert demonstrations of one task, with simulator masks per frame (split
+    train; demos_val: the validation demonstrations on their own layouts)."""
     output:
         "results/demos/{task}.h5",
     log:
@@ -15,8 +16,22 @@ rule demos:
     params:
         env=env_params,
         demos=config["demos"],
+        split="train",
     script:
         "../scripts/demos.py"
+
+
+use rule demos as demos_val with:
+    output:
+        "results/demos/{task}-val.h5",
+    log:
+        "logs/demos/{task}-val.log",
+    benchmark:
+        "benchmarks/demos/{task}-val.tsv"
+    params:
+        env=env_params,
+        demos=config["demos"],
+        split="val",
 
 
 rule fig_scenes:

@@ -22,3 +22,15 @@ rule features:
         device=config["features"]["device"],
     script:
         "../scripts/features.py"
+
+
+use rule features as features_val with:
+    input:
+        demos="results/demos/{task}-val.h5",
+        weights=weight_inputs,
+    output:
+        "results/features/{pvr}/{task}-val.h5",
+    log:
+        "logs/features/{pvr}/{task}-val.log",
+    benchmark:
+        "benchmarks/features/{pvr}/{task}-val.tsv"

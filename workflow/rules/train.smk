@@ -3,6 +3,7 @@ if config["train"]["multi_seed"]:
     rule train:
         """Behaviour cloning of every seed of a (PVR, pooling, task) together in one process."""
         input:
+            unpack(val_inputs),
             features="results/features/{pvr}/{task}.h5",
             demos="results/demos/{task}.h5",
         output:
@@ -41,6 +42,7 @@ else:
     rule train:
         """Behaviour cloning of one seed of a (PVR, pooling, task)."""
         input:
+            unpack(val_inputs),
             features="results/features/{pvr}/{task}.h5",
             demos="results/demos/{task}.h5",
         output:

@@ -16,12 +16,12 @@ properties:
              coffee-pull-v3, assembly-v3, drawer-open-v3, pick-place-wall-v3, button-press-wall-v3]
     default: [button-press-wall-v3]
   camera:
-    description: MuJoCo camera that renders the policy's image (corner cameras are rotated upright).
+    description: "MuJoCo camera that renders the policy's image (corner cameras are rotated upright). The paper names no camera (its figures show a low view of the table with the arm entering from the top); corner is MetaWorld's usual policy camera and matches those figures best."
     type: string
     enum: [topview, corner, corner2, corner3, corner4, behindGripper, gripperPOV]
     default: corner
   image_size:
-    description: Side of the square rendered image in pixels (MuJoCo's default offscreen buffer allows up to 480); each PVR resizes to its own input size.
+    description: "Side of the square rendered image in pixels (MuJoCo's default offscreen buffer allows up to 480); each PVR resizes to its own input size. The paper does not give it; 224 is every studied PVR's input size (no resampling) and that of the closest peer (Hu et al. 2023)."
     type: integer
     minimum: 16
     maximum: 480
@@ -47,7 +47,7 @@ properties:
     default: {}
     properties:
       n_episodes:
-        description: Successful expert episodes kept per task (the paper uses 25).
+        description: Successful expert episodes kept per task; training uses all of them (the paper uses 25).
         type: integer
         minimum: 1
         default: 25
@@ -58,10 +58,15 @@ properties:
         maximum: 500
         default: 175
       max_tries_factor:
-        description: At most n_episodes * max_tries_factor expert episodes are tried before giving up.
+        description: At most n * max_tries_factor expert episodes are tried before giving up (n the episodes wanted of the split).
         type: integer
         minimum: 1
         default: 3
+      n_val_episodes:
+        description: "Extra successful expert episodes on their own layouts (split 'val', disjoint from the training and evaluation layouts), written to results/demos/{task}-val.h5; they give the training curve's validation loss and are never trained on. 0: no validation loss (the paper reports none)."
+        type: integer
+        minimum: 0
+        default: 0
   pvrs:
     description: Frozen pre-trained visual representations (registry names; `python -m afa.pvr list`).
     type: array
@@ -86,9 +91,9 @@ properties:
     default: {}
     properties:
       global: {description: "The PVR's global feature: no hyper-parameters.", type: object, default: {}}
-      ss: {description: "Spatial Softmax: keypoints (1x1 projection to K maps before the softmax; robomimic and diffusion_policy use 32; the paper does not say), temperature, learnable_temperature.", type: object, default: {keypoints: 32}}
-      tl: {description: "TokenLearner v1.0: num_tokens (M; 8 as in the TokenLearner paper's ViT experiments; the paper does not say), conv_layers, out_dim.", type: object, default: {num_tokens: 8}}
-      afa: {description: "Attentive Feature Aggregation: head_dim (64: 12 heads for ViT-B, 32 for ResNet-50, as the paper), num_heads, query_init_std.", type: object, default: {head_dim: 64}}
+      ss: {description: "Spatial Softmax: keypoints (1x1 projection to K maps before the softmax; robomimic and diffusion_policy use 32; the paper does not say), temperature (1.0: the paper's softmax has none, i.e. 1), learnable_temperature (true: robomimic's option, starting at that 1; the paper says nothing of it).", type: object, default: {keypoints: 32, temperature: 1.0, learnable_temperature: true}}
+      tl: {description: "TokenLearner v1.0 as the paper writes it (convolutions, sigmoid maps, spatial mean as the read-out of each map): num_tokens (M; 8 as in the TokenLearner paper's ViT experiments; the paper does not say), conv_layers, conv_layers (4, the v1.0 reference's), out_dim (read-out: the M tokens, each the spatial mean of its map times the features, concatenated into M x C for the policy; null: no projection; the paper does not say how they are read out).", type: object, default: {num_tokens: 8, conv_layers: 4, out_dim: null}}
+      afa: {description: "Attentive Feature Aggregation: head_dim (64: 12 heads for ViT-B, 32 for ResNet-50, as the paper), num_heads (null: in_features / head_dim), query_init_std (0.02, timm's; the paper does not say).", type: object, default: {head_dim: 64}}
   seeds:
     description: Training seeds; each gives its own policy folder (the paper uses 5).
     type: array
@@ -122,19 +127,30 @@ properties:
     additionalProperties: false
     default: {}
     properties:
-      steps: {description: Optimiser steps (the paper uses 80K)., type: integer, minimum: 1, default: 80000}
+      steps: {description: "Optimiser steps (the paper uses 80K). The policy evaluated is the one after the last step (the paper does not say which checkpoint it evaluates; the last one needs no held-out data and avoids CortexBench's max-over-checkpoints optimism).", type: integer, minimum: 1, default: 80000}
       batch_size: {description: Mini-batch size (the paper uses 128)., type: integer, minimum: 1, default: 128}
-      lr: {description: Peak learning rate of Adam., type: number, exclusiveMinimum: 0, default: 0.0001}
-      warmup_steps: {description: Linear warm-up steps before the cosine decay., type: integer, minimum: 0, default: 1000}
-      weight_decay: {description: Adam weight decay., type: number, minimum: 0, default: 0.0}
+      lr: {description: "Peak learning rate of Adam (the optimiser of the closest peer, Hu et al. 2023, whose lr 1e-4 is the default; the paper names neither optimiser nor rate).", type: number, exclusiveMinimum: 0, default: 0.0001}
+      schedule:
+        description: "Learning-rate schedule after the warm-up: cosine (decay to 0 at the last step) or constant. The paper: 'we employ a cosine learning rate scheduler with a warm-up phase' (its AFA paragraph)."
+        type: string
+        enum: [cosine, constant]
+        default: cosine
+      warmup_steps: {description: "Linear warm-up steps before the schedule (the paper gives no length; 1000 of 80K steps).", type: integer, minimum: 0, default: 1000}
+      warmup_poolings:
+        description: "Poolings trained with the warm-up and schedule; the others train at the constant lr. [all] (default): every pooling, so that the poolings differ only in the pooling (the paper states the schedule in its AFA paragraph and says nothing of the others); [afa] is the narrow reading of that sentence."
+        type: array
+        minItems: 1
+        uniqueItems: true
+        items: {type: string}
+        default: [all]
+      weight_decay: {description: "Adam weight decay (0: the paper mentions no regularisation).", type: number, minimum: 0, default: 0.0}
       hidden:
-        description: Hidden widths of the MLP (three hidden layers make the paper's 4 layers).
+        description: "Hidden widths of the MLP: three hidden layers make the paper's '4 layers, separated by ReLUs, with a tanh activation at the end'; the paper gives no widths (256 each: chosen)."
         type: array
         minItems: 1
         items: {type: integer, minimum: 1}
         default: [256, 256, 256]
-      action_std: {description: Fixed standard deviation of the Gaussian policy., type: number, exclusiveMinimum: 0, default: 0.1}
-      val_fraction: {description: Fraction of demonstration episodes held out for the validation loss., type: number, minimum: 0, exclusiveMaximum: 1, default: 0.1}
+      action_std: {description: "Fixed standard deviation sigma of the truncated Gaussian policy (the paper gives no value; 0.1 as the closest peer, Hu et al. 2023).", type: number, exclusiveMinimum: 0, default: 0.1}
       multi_seed: {description: "Train all seeds of a (PVR, pooling, task) in one job: stacked parameters (vmap) on a GPU, one after another on a CPU, where that is faster.", type: boolean, default: true}
       eval_every: {description: Steps between rows of the training curve (validation and mean training loss)., type: integer, minimum: 1, default: 1000}
       device: {description: "Torch device for training (auto, cpu, cuda, cuda:N).", type: string, pattern: "^(auto|cpu|cuda(:[0-9]+)?)$", default: auto}
@@ -151,8 +167,8 @@ properties:
         uniqueItems: true
         items: {type: string, enum: [id, lighting, texture, distractors, camera, combined]}
         default: [id, lighting, texture]
-      n_rollouts: {description: Rollouts per domain and policy., type: integer, minimum: 1, default: 25}
-      max_steps: {description: Maximum steps of a rollout (the paper uses 175)., type: integer, minimum: 1, maximum: 500, default: 175}
+      n_rollouts: {description: "Rollouts per domain, task and policy seed (the paper does not say for simulation; 25, one per evaluation layout).", type: integer, minimum: 1, default: 25}
+      max_steps: {description: "Maximum steps of a rollout. The paper gives 175 for the demonstrations only ('a maximum of 175 rollout steps'); the evaluation horizon is the same 175 so that a policy has the expert's time budget.", type: integer, minimum: 1, maximum: 500, default: 175}
       n_envs: {description: Environments stepped in lockstep with one batched PVR forward., type: integer, minimum: 1, default: 8}
       deterministic: {description: Act with the Gaussian mean instead of sampling the truncated Gaussian., type: boolean, default: false}
       max_failed_fraction: {description: Fail the job when more rollouts than this fraction raise inside the simulator., type: number, minimum: 0, maximum: 1, default: 0.1}

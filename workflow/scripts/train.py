@@ -18,6 +18,8 @@ train_policies(
     cfg=cfg,
     out_dirs=[Path(p).parent for p in snakemake.output.policies],
     pooling_params=snakemake.params.pooling_params,
+    val_features_path=snakemake.input.get("val_features"),
+    val_demos_path=snakemake.input.get("val_demos"),
     # Stacked parameters (vmap) pay off on a GPU; on a CPU the seeds train one after another in this
     # same process, which measured faster (AFA, C=1280, 2 seeds: 7.2 vs 5.3 steps/s; bench/README.md).
     stacked=cfg.multi_seed and resolve_device(cfg.device).startswith("cuda"),
