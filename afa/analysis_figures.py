@@ -1,4 +1,4 @@
-"""Figures of the attention analysis: Fig. 6 (attention metrics vs OOD success) and Figs. 1/7 (heatmaps).
+"""Figures of the attention analysis: the paper's Fig. 5 (attention metrics vs OOD success) and Fig. 1 (heatmaps).
 
 :func:`plot_correlations` -> ``reports/fig_correlations.pdf``; :func:`plot_attention` ->
 ``reports/fig_attention.pdf``. The numbers come from artifacts (metric tables, the correlation table,
@@ -16,7 +16,7 @@ from typing import Any
 import numpy as np
 
 from afa.attention import NO_ATTENTION_NOTE, frame_attention, upsample_attention
-from afa.correlations import GROUP_COLORS, GROUP_LABELS, GROUPS, correlation_points
+from afa.correlations import GROUP_COLORS, GROUP_LABELS, GROUPS, SCOPE_LABELS, SCOPES, correlation_points
 from afa.io import atomic_path, display_label
 from afa.io import features as features_file
 from afa.io.frames import load_frames
@@ -41,14 +41,17 @@ def plot_correlations(
     method: str = "pearson",
     success_domain: str = "ood",
     annotate: bool = True,
+    *,
+    has_attention: dict[str, bool],
 ) -> None:
-    """The paper's Fig. 6: attention mass (left) and entropy (right) against OOD success across PVRs.
+    """The paper's Fig. 5: attention mass (left) and entropy (right) against OOD success across PVRs.
 
-    Raw PVR red, PVR+AFA blue (a thin line joins a PVR's two points), overall trend grey; rho of each group
-    in the legend (from ``correlations_csv``, the table of :func:`afa.correlations.correlations`). Random-init
-    controls are drawn
-    hollow and left out of the correlations. With fewer than 3 PVRs the figure says that no correlation is
-    defined.
+    Top row, the headline: the ViT PVRs only (the paper's "studied ViTs"); bottom row: every PVR (a ResNet's
+    AFA query included), labelled as such. Raw PVR red, PVR+AFA blue (a thin line joins a PVR's two points),
+    overall trend grey; rho of each group in the legend (from ``correlations_csv``, the table of
+    :func:`afa.correlations.correlations`, same scope). ``has_attention``: per PVR, whether it is a ViT
+    (:func:`afa.correlations.pvr_has_attention`). Random-init controls are drawn hollow and left out of the
+    correlations. With fewer than 3 PVRs the figure says that no correlation is defined.
     """
     import matplotlib
 
@@ -56,59 +59,72 @@ def plot_correlations(
     import matplotlib.pyplot as plt
     import pandas as pd
 
-    pts = correlation_points(metric_csvs, success_table_csv, metric_domain, success_domain)
+    all_pts = correlation_points(metric_csvs, success_table_csv, metric_domain, success_domain, has_attention)
     corr = pd.read_csv(correlations_csv)  # the table of afa.correlations.correlations
-    fig, axes = plt.subplots(1, 2, figsize=(9.0, 3.8), constrained_layout=True)
-    for ax, metric, xlabel in zip(axes, ("mass", "entropy"),
-                                  ("attention mass in robot + object mask", "normalised attention entropy")):
-        real = pts[~pts["random_init"]]
-        for _, g in real.groupby("pvr"):  # join raw and AFA of the same PVR
-            if len(g) == 2 and np.isfinite(g[metric].astype(float)).all():
-                ax.plot(g[metric], g["success"], color="0.8", lw=0.6, zorder=0)
-        for group in ("pvr", "afa", "pooled"):
-            g_all = pts[pts["source"].isin(GROUPS[group])]
-            g = g_all[~g_all["random_init"]]
-            x, y = g[metric].to_numpy(float), g["success"].to_numpy(float)
-            n = int((np.isfinite(x) & np.isfinite(y)).sum())
-            sel = corr[(corr.group == group) & (corr.metric == metric) & (corr.metric_domain == metric_domain)
-                       & (corr.method == method)]  # fmt: skip
-            rho = float(sel["rho"].iloc[0]) if len(sel) else math.nan
-            sym = "r" if method == "pearson" else "\u03c1s"
-            rho_txt = f"{sym} = {rho:.2f}" if math.isfinite(rho) else f"{sym} n/a (n={n})"
-            color = GROUP_COLORS[group]
-            if group == "pooled":
-                _trend(ax, x, y, color, 2.0, "--")
-                ax.plot([], [], color=color, lw=2.0, ls="--", label=f"{GROUP_LABELS[group]}: {rho_txt}")
-                continue
-            _trend(ax, x, y, color, 1.2)
-            ax.scatter(x, y, s=28, color=color, edgecolor="k", lw=0.4, zorder=3,
-                       label=f"{GROUP_LABELS[group]} ({n}): {rho_txt}")  # fmt: skip
-            ctrl = g_all[g_all["random_init"]]
-            if len(ctrl):
-                ax.scatter(ctrl[metric], ctrl["success"], s=28, facecolor="none", edgecolor=color, lw=1.0,
-                           zorder=3, label=f"{GROUP_LABELS[group]} random-init control")  # fmt: skip
-            if annotate:
-                for r in g_all.itertuples():
-                    if math.isfinite(float(getattr(r, metric))):
-                        ax.annotate(str(r.label), (getattr(r, metric), r.success), fontsize=5.5,
-                                    xytext=(3, 2), textcoords="offset points", color="0.25")  # fmt: skip
-        ax.set_xlabel(xlabel)
-        ax.set_ylabel(f"{success_domain.upper()} success (IQM)")
-        ax.grid(alpha=0.3, lw=0.5)
-        ax.legend(fontsize=6.5, loc="best", framealpha=0.85)
-        n_pvrs = pts.loc[~pts["random_init"], "pvr"].nunique()
-        if n_pvrs < 3:
-            ax.text(0.5, 0.5, f"{n_pvrs} PVR(s) with attention and success:\nno correlation defined (needs >= 3)",
-                    transform=ax.transAxes, ha="center", va="center", fontsize=8, color="0.35",
-                    bbox=dict(fc="white", ec="0.7", alpha=0.8))  # fmt: skip
-        if pts.empty or not np.isfinite(pts[metric].astype(float)).any():
-            ax.set_xlim(0, 1)
-    cnn = pts[(pts["source"] == "pvr") & ~np.isfinite(pts["mass"].astype(float))]
-    note = f" (raw PVR without attention, not drawn: {', '.join(cnn['label'].astype(str))})" if len(cnn) else ""
-    fig.suptitle(f"Attention on '{metric_domain}' frames vs {success_domain.upper()} success{note}", fontsize=9)
+    if "scope" not in corr.columns:
+        raise ValueError(f"{correlations_csv} has no 'scope' column (ViT-only vs all PVRs); rebuild it with "
+                         "rule analysis_report")  # fmt: skip
+    fig, axes = plt.subplots(len(SCOPES), 2, figsize=(9.0, 3.8 * len(SCOPES)), constrained_layout=True, squeeze=False)
+    for row, scope in zip(axes, SCOPES):
+        pts = all_pts[all_pts["vit"]] if scope == "vit" else all_pts
+        for ax, metric, xlabel in zip(row, ("mass", "entropy"),
+                                      ("attention mass in robot + object mask", "normalised attention entropy")):
+            _correlation_panel(ax, pts, corr[corr["scope"] == scope], metric, xlabel, metric_domain, method,
+                               success_domain, annotate)  # fmt: skip
+            ax.set_title(SCOPE_LABELS[scope] + ("" if scope == "vit" else " (not in the paper)"), fontsize=8.5)
+    cnn = all_pts[(all_pts["source"] == "pvr") & ~np.isfinite(all_pts["mass"].astype(float))]
+    note = f"; raw PVR without attention, not drawn: {', '.join(cnn['label'].astype(str))}" if len(cnn) else ""
+    fig.suptitle(f"Fig. 5: attention on '{metric_domain}' frames vs {success_domain.upper()} success{note}", fontsize=9)
     with atomic_path(out_pdf) as tmp:
         fig.savefig(tmp)
     plt.close(fig)
+
+
+def _correlation_panel(ax: Any, pts: Any, corr: Any, metric: str, xlabel: str, metric_domain: str, method: str,
+                       success_domain: str, annotate: bool) -> None:
+    """One panel of Fig. 5: the points of one scope, one metric."""
+    real = pts[~pts["random_init"]]
+    for _, g in real.groupby("pvr"):  # join raw and AFA of the same PVR
+        if len(g) == 2 and np.isfinite(g[metric].astype(float)).all():
+            ax.plot(g[metric], g["success"], color="0.8", lw=0.6, zorder=0)
+    for group in ("pvr", "afa", "pooled"):
+        g_all = pts[pts["source"].isin(GROUPS[group])]
+        g = g_all[~g_all["random_init"]]
+        x, y = g[metric].to_numpy(float), g["success"].to_numpy(float)
+        n = int((np.isfinite(x) & np.isfinite(y)).sum())
+        sel = corr[(corr.group == group) & (corr.metric == metric) & (corr.metric_domain == metric_domain)
+                   & (corr.method == method)]  # fmt: skip
+        rho = float(sel["rho"].iloc[0]) if len(sel) else math.nan
+        sym = "r" if method == "pearson" else "\u03c1s"
+        rho_txt = f"{sym} = {rho:.2f}" if math.isfinite(rho) else f"{sym} n/a (n={n})"
+        color = GROUP_COLORS[group]
+        if group == "pooled":
+            _trend(ax, x, y, color, 2.0, "--")
+            ax.plot([], [], color=color, lw=2.0, ls="--", label=f"{GROUP_LABELS[group]}: {rho_txt}")
+            continue
+        _trend(ax, x, y, color, 1.2)
+        ax.scatter(x, y, s=28, color=color, edgecolor="k", lw=0.4, zorder=3,
+                   label=f"{GROUP_LABELS[group]} ({n}): {rho_txt}")  # fmt: skip
+        ctrl = g_all[g_all["random_init"]]
+        if len(ctrl):
+            ax.scatter(ctrl[metric], ctrl["success"], s=28, facecolor="none", edgecolor=color, lw=1.0,
+                       zorder=3, label=f"{GROUP_LABELS[group]} random-init control")  # fmt: skip
+        if annotate:
+            for r in g_all.itertuples():
+                if math.isfinite(float(getattr(r, metric))):
+                    ax.annotate(str(r.label), (getattr(r, metric), r.success), fontsize=5.5,
+                                xytext=(3, 2), textcoords="offset points", color="0.25")  # fmt: skip
+    ax.set_xlabel(xlabel)
+    ax.set_ylabel(f"{success_domain.upper()} success (IQM)")
+    ax.grid(alpha=0.3, lw=0.5)
+    ax.legend(fontsize=6.5, loc="best", framealpha=0.85)
+    n_pvrs = pts.loc[~pts["random_init"], "pvr"].nunique()
+    if n_pvrs < 3:
+        ax.text(0.5, 0.5, f"{n_pvrs} PVR(s) with attention and success:\nno correlation defined (needs >= 3)",
+                transform=ax.transAxes, ha="center", va="center", fontsize=8, color="0.35",
+                bbox=dict(fc="white", ec="0.7", alpha=0.8))  # fmt: skip
+    if pts.empty or not np.isfinite(pts[metric].astype(float)).any():
+        ax.set_xlim(0, 1)
 
 
 def _pick_frames(frames: dict[str, Any], domains: Sequence[str] | None, per_domain: int) -> list[int]:
@@ -171,7 +187,7 @@ def plot_attention(
     frames_per_domain: int = 1,
     max_pvrs: int = 6,
 ) -> None:
-    """The paper's Figs. 1/7: frames of every domain and the attention heatmaps of PVR vs PVR+AFA.
+    """The paper's Fig. 1 (in simulation): frames of every domain and the attention heatmaps of PVR vs PVR+AFA.
 
     One task (``task``, else the first frames file with an AFA policy). Columns: frames (mid-rollout, first
     rollout of each domain); rows: the frame with the object of interest circled green, then per PVR (at
@@ -236,7 +252,7 @@ def plot_attention(
                     ax.set_ylabel(label.replace(" (random init)", "\n(random init)"), fontsize=6)
             if np.isfinite(x) and np.isfinite(y):
                 ax.add_patch(Circle((x, y), radius=0.09 * W, fill=False, ec="lime", lw=1.3))
-    fig.suptitle(f"{task}: PVR attention (CLS, last layer) vs PVR + AFA (query, mean over heads)\n"
+    fig.suptitle(f"Fig. 1 (simulation), {task}: PVR attention (CLS, last layer) vs PVR + AFA (query, mean over heads)\n"
                  "object of interest circled green", fontsize=7)  # fmt: skip
     with atomic_path(out_pdf) as tmp:
         fig.savefig(tmp, dpi=200)

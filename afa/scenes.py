@@ -171,7 +171,8 @@ def draw_scenes(
         for i, name in enumerate(("scene", "robot", "object"))
     ] + [matplotlib.patches.Patch(color=DISTRACTOR_COLOUR / 255, label="distractor (labelled scene)")]
     fig.legend(handles=handles, loc="lower center", ncol=4, fontsize=8, frameon=False)
-    fig.tight_layout(rect=(0, 0.03, 1, 1))
+    fig.suptitle("Fig. 3 (extended): scenes of every evaluation domain", fontsize=9)
+    fig.tight_layout(rect=(0, 0.03, 1, 0.98))
     with atomic_path(out_pdf) as tmp:
         fig.savefig(tmp, dpi=200)
     plt.close(fig)

@@ -13,7 +13,7 @@ from afa.analysis import attention_metrics
 from afa.analysis_figures import plot_attention, plot_correlations
 from afa.analysis_masks import make_masks
 from afa.attention import NO_ATTENTION_NOTE
-from afa.correlations import CORRELATION_COLUMNS, correlations
+from afa.correlations import CORRELATION_COLUMNS, correlations, pvr_has_attention
 from afa.features import write_features
 from afa.io.frames import load_frames
 from afa.io.metrics import COLUMNS as METRIC_COLUMNS
@@ -216,8 +216,10 @@ def test_features_of_other_frames_are_refused(tmp_path, masks, vit_features):
         attention_metrics(other, vit_features, masks, "global", None, tmp_path / "m.csv")
 
 
-def _metric_rows(pvr, pooling, mass, entropy, jac, random_init=False, tasks=("t1", "t2")):
+def _metric_rows(pvr, pooling, mass, entropy, jac, random_init=False, tasks=("t1", "t2"), cnn=False):
     source = {"global": "pvr", "afa": "query"}[pooling]
+    if cnn and pooling == "global":  # a CNN's global feature has no attention: empty metrics
+        source, mass, entropy, jac = "none", float("nan"), float("nan"), float("nan")
     return [{"pvr": pvr, "label": pvr.upper(), "random_init": random_init, "pooling": pooling, "task": t,
              "seed": 0, "domain": "demo", "n_frames": 4, "attention": source, "mass": mass,
              "entropy": entropy, "jaccard": jac, "note": ""} for t in tasks]
@@ -225,6 +227,10 @@ def _metric_rows(pvr, pooling, mass, entropy, jac, random_init=False, tasks=("t1
 
 def _write_metrics(path, rows):
     pd.DataFrame(rows).reindex(columns=list(METRIC_COLUMNS)).to_csv(path, index=False)
+
+
+#: The synthetic grid's PVRs: p0-p3 ViTs (CLS attention of their own), p4 and p5 CNNs (none).
+CORR_VITS = {"p0": True, "p1": True, "p2": True, "p3": True, "p4": False, "p5": False, "rnd": True}
 
 
 @pytest.fixture()
@@ -235,7 +241,11 @@ def corr_inputs(tmp_path):
     metric_rows, success_rows = [], []
     for (p, pool), s in succ.items():
         mass = 0.2 + 0.5 * s + 0.1 * rng.random()
-        metric_rows += _metric_rows(p, pool, mass, 1 - mass + 0.05 * rng.random(), 0.3 * rng.random())
+        # the CNNs' AFA attention tracks success in reverse: a scope that wrongly keeps them shows it
+        if not CORR_VITS[p]:
+            mass = 0.9 - 0.5 * s
+        metric_rows += _metric_rows(p, pool, mass, 1 - mass + 0.05 * rng.random(), 0.3 * rng.random(),
+                                    cnn=not CORR_VITS[p])
         success_rows.append({"pvr": p, "label": p, "random_init": False, "pooling": pool, "domain": "ood",
                              "iqm": s, "ci_low": s - 0.1, "ci_high": s + 0.1, "n_runs": 3, "n_tasks": 2})
         success_rows.append({**success_rows[-1], "domain": "id", "iqm": 0.9})
@@ -251,26 +261,61 @@ def corr_inputs(tmp_path):
 def test_correlations_match_scipy(corr_inputs):
     d, succ, mrows = corr_inputs
     df = correlations([d / "metrics.csv"], d / "success.csv", d / "c.csv", d / "c.md", bootstrap_reps=200, seed=0,
-                      metric_domains=("demo",))
+                      metric_domains=("demo",), has_attention=CORR_VITS)
     assert list(pd.read_csv(d / "c.csv").columns) == list(CORRELATION_COLUMNS)
     assert (d / "c.md").read_text().count("|") > 20
     assert "rnd" not in ";".join(df["pvrs"].astype(str))
     real = mrows[~mrows["random_init"]].groupby(["pvr", "pooling"])[["mass", "entropy", "jaccard"]].mean()
-    for group, pools in (("pvr", ["global"]), ("afa", ["afa"]), ("pooled", ["global", "afa"])):
+    # n per (scope, group): the CNNs' raw PVR has no attention; the ViT scope drops the CNNs altogether
+    sizes = {("vit", "pvr"): 4, ("vit", "afa"): 4, ("vit", "pooled"): 8,
+             ("all", "pvr"): 4, ("all", "afa"): 6, ("all", "pooled"): 10}  # fmt: skip
+    for (scope, group), n in sizes.items():
+        pools = {"pvr": ["global"], "afa": ["afa"], "pooled": ["global", "afa"]}[group]
         sub = real[real.index.get_level_values(1).isin(pools)]
+        sub = sub[np.isfinite(sub["mass"])]
+        if scope == "vit":
+            sub = sub[[CORR_VITS[p] for p in sub.index.get_level_values(0)]]
         y = np.array([succ[k] for k in sub.index])
         for metric in ("mass", "entropy", "jaccard"):
             for method, fn in (("pearson", sps.pearsonr), ("spearman", sps.spearmanr)):
-                r = df[(df.group == group) & (df.metric == metric) & (df.method == method)].iloc[0]
+                r = df[(df.scope == scope) & (df.group == group) & (df.metric == metric) & (df.method == method)]
+                r = r.iloc[0]
                 ref = fn(sub[metric].to_numpy(), y)
-                assert r["n"] == len(y) == (12 if group == "pooled" else 6)
+                assert r["n"] == len(y) == n
                 assert r["rho"] == pytest.approx(ref.statistic, abs=1e-10)
                 assert r["p"] == pytest.approx(ref.pvalue, rel=1e-6)
                 assert r["lo"] <= r["rho"] <= r["hi"]
     # reproducible with the same seed
     again = correlations([d / "metrics.csv"], d / "success.csv", d / "c2.csv", d / "c2.md", bootstrap_reps=200,
-                         seed=0, metric_domains=("demo",))
+                         seed=0, metric_domains=("demo",), has_attention=CORR_VITS)
     np.testing.assert_array_equal(again["lo"].to_numpy(), df["lo"].to_numpy())
+
+
+def test_headline_correlations_exclude_the_cnns(corr_inputs):
+    d, _, _ = corr_inputs
+    df = correlations([d / "metrics.csv"], d / "success.csv", d / "c.csv", d / "c.md", bootstrap_reps=100,
+                      metric_domains=("demo",), has_attention=CORR_VITS)
+    assert df["scope"].iloc[0] == "vit"  # the paper's version comes first
+    vit = df[df.scope == "vit"]
+    names = ";".join(vit["pvrs"].astype(str))
+    assert "p4/" not in names and "p5/" not in names and "p0/afa" in names
+    assert "p4/afa" in ";".join(df[df.scope == "all"]["pvrs"].astype(str))
+    # the CNNs' reversed trend pulls the all-PVR AFA correlation below the ViT-only one
+    sel = (df.metric == "mass") & (df.method == "pearson") & (df.group == "afa")
+    assert float(df[sel & (df.scope == "vit")]["rho"].iloc[0]) > float(df[sel & (df.scope == "all")]["rho"].iloc[0])
+    md = (d / "c.md").read_text()
+    assert md.index("ViT PVRs only") < md.index("All PVRs")
+
+
+def test_pvr_family_comes_from_the_feature_caches(vit_features, cnn_features):
+    assert pvr_has_attention([vit_features, cnn_features]) == {"random_vit_t16": True, "random_resnet50": False}
+
+
+def test_a_pvr_missing_from_the_families_is_an_error(corr_inputs):
+    d, _, _ = corr_inputs
+    with pytest.raises(ValueError, match="p4"):
+        correlations([d / "metrics.csv"], d / "success.csv", d / "c.csv", d / "c.md", bootstrap_reps=100,
+                     has_attention={k: v for k, v in CORR_VITS.items() if k != "p4"})
 
 
 def test_correlation_points_average_over_tasks(corr_inputs):
@@ -290,7 +335,8 @@ def test_metric_table_with_missing_columns_is_refused(tmp_path):
 
     pd.DataFrame(_metric_rows("a", "global", 0.3, 0.9, 0.1)).to_csv(tmp_path / "m.csv", index=False)
     with pytest.raises(ArtifactError, match="missing columns"):
-        correlations([tmp_path / "m.csv"], tmp_path / "s.csv", tmp_path / "c.csv", tmp_path / "c.md")
+        correlations([tmp_path / "m.csv"], tmp_path / "s.csv", tmp_path / "c.csv", tmp_path / "c.md",
+                     has_attention={"a": True})
 
 
 def test_fewer_than_three_pvrs_give_nan_with_a_note_and_a_figure(tmp_path):
@@ -302,28 +348,31 @@ def test_fewer_than_three_pvrs_give_nan_with_a_note_and_a_figure(tmp_path):
                   for p, pool, s in (("a", "global", .1), ("a", "afa", .4), ("b", "global", .2), ("b", "afa", .5))]
                  ).to_csv(tmp_path / "s.csv", index=False)
     df = correlations([tmp_path / "m.csv"], tmp_path / "s.csv", tmp_path / "c.csv", tmp_path / "c.md",
-                      bootstrap_reps=50)
-    demo = df[df.metric_domain == "demo"]
+                      bootstrap_reps=50, has_attention={"a": True, "b": True})
+    demo = df[(df.metric_domain == "demo") & (df.scope == "vit")]
     assert len(demo)
     assert demo[demo.group != "pooled"]["rho"].isna().all()
     assert demo[demo.group != "pooled"]["note"].str.contains("< 3").all()
     assert demo[demo.group == "pooled"]["n"].eq(4).all()  # 4 points pooled: defined
     assert demo[demo.group == "pooled"]["rho"].notna().all()
-    plot_correlations(tmp_path / "c.csv", [tmp_path / "m.csv"], tmp_path / "s.csv", tmp_path / "fig.pdf")
+    plot_correlations(tmp_path / "c.csv", [tmp_path / "m.csv"], tmp_path / "s.csv", tmp_path / "fig.pdf",
+                      has_attention={"a": True, "b": True})
     assert (tmp_path / "fig.pdf").read_bytes()[:4] == b"%PDF"
 
 
 def test_plot_correlations_paper_grid(corr_inputs):
     d, _, _ = corr_inputs
-    correlations([d / "metrics.csv"], d / "success.csv", d / "c.csv", d / "c.md", bootstrap_reps=50)
-    plot_correlations(d / "c.csv", [d / "metrics.csv"], d / "success.csv", d / "fig.pdf")
+    correlations([d / "metrics.csv"], d / "success.csv", d / "c.csv", d / "c.md", bootstrap_reps=50,
+                 has_attention=CORR_VITS)
+    plot_correlations(d / "c.csv", [d / "metrics.csv"], d / "success.csv", d / "fig.pdf", has_attention=CORR_VITS)
     assert (d / "fig.pdf").stat().st_size > 5000
 
 
 def test_plot_correlations_needs_the_correlation_table(corr_inputs):
     d, _, _ = corr_inputs
     with pytest.raises(FileNotFoundError):
-        plot_correlations(d / "nope.csv", [d / "metrics.csv"], d / "success.csv", d / "fig.pdf")
+        plot_correlations(d / "nope.csv", [d / "metrics.csv"], d / "success.csv", d / "fig.pdf",
+                          has_attention=CORR_VITS)
     assert not (d / "fig.pdf").exists()
 
 

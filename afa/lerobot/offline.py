@@ -184,7 +184,7 @@ def plot_offline(table_csv: str | os.PathLike, out_pdf: str | os.PathLike) -> No
 @torch.no_grad()
 def plot_attention_real(policy_paths: Sequence[str | os.PathLike], splits: Sequence[tuple[str, str, str]],
                         out_pdf: str | os.PathLike, frames_per_split: int = 3) -> None:
-    """AFA query attention (mean over heads) on real frames: ``fig_attention_real.pdf``.
+    """AFA query attention (mean over heads) on real frames: ``fig_attention_real.pdf`` (the paper's Fig. 6).
 
     Args:
         policy_paths: ``afa`` checkpoints, one row each (PVR / dataset from their configs).
@@ -238,7 +238,7 @@ def plot_attention_real(policy_paths: Sequence[str | os.PathLike], splits: Seque
             axes[2 * r + 1, c].imshow(im)
             axes[2 * r + 1, c].imshow(m / max(float(m.max()), 1e-12), cmap="jet", alpha=0.5, vmin=0, vmax=1)
         axes[2 * r, 0].text(-0.1, 0.5, title, fontsize=6, ha="right", va="center", transform=axes[2 * r, 0].transAxes)
-    fig.suptitle("AFA query attention on real frames (mean over heads)", fontsize=8)
+    fig.suptitle("Fig. 6 (real world): AFA query attention on real frames (mean over heads)", fontsize=8)
     fig.tight_layout()
     with atomic_path(out_pdf) as tmp:
         fig.savefig(tmp)

@@ -97,7 +97,7 @@ rule attention_metrics:
 
 
 rule analysis_report:
-    """Correlations of the attention metrics with OOD success (Fig. 5) and attention heatmaps (Figs. 1/7)."""
+    """Correlations of the attention metrics with OOD success (Fig. 5; ViT PVRs, then all) and heatmaps (Fig. 1)."""
     input:
         metrics=all_metrics(),
         success="reports/table_success.csv",
