@@ -15,7 +15,7 @@ demos:
 pvrs: [efficientnet_lite0, random_vit_t16]
 poolings: [global, ss, tl, afa]
 pooling_params:
-  ss: {keypoints: 32, temperature: 1.0, learnable_temperature: true}
+  ss: {keypoints: 32, temperature: 1.0, learnable_temperature: false}
   tl: {num_tokens: 8, conv_layers: 4, out_dim: null}
   afa: {head_dim: 64}
 seeds: [0, 1]

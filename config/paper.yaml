@@ -17,7 +17,7 @@ demos:
 pvrs: [mae, vc1, dino, ibot, dinov2, vit, clip, mocov2, densecl, swav, vicregl, vfs, vip, r3m, dinov3]
 poolings: [global, ss, tl, afa]
 pooling_params:
-  ss: {keypoints: 32, temperature: 1.0, learnable_temperature: true}
+  ss: {keypoints: 32, temperature: 1.0, learnable_temperature: false}
   tl: {num_tokens: 8, conv_layers: 4, out_dim: null}
   afa: {head_dim: 64}
 seeds: [0, 1, 2, 3, 4]

@@ -83,7 +83,7 @@ def test_protocol_keys_say_why(schema, path):
 
 def test_paper_grid_sets_the_pooling_hyper_parameters(schema):
     params = load_config(ROOT / "config" / "paper.yaml", SCHEMA_PATH)["pooling_params"]
-    assert params["ss"] == {"keypoints": 32, "temperature": 1.0, "learnable_temperature": True}
+    assert params["ss"] == {"keypoints": 32, "temperature": 1.0, "learnable_temperature": False}
     assert params["tl"] == {"num_tokens": 8, "conv_layers": 4, "out_dim": None}
     assert params["afa"] == {"head_dim": 64}
 

@@ -6,7 +6,8 @@ chunk; ``proprio`` float32 (N, 4); ``actions`` float32 (N, 4); ``success`` bool 
 (index among the kept demos); ``step`` int32 (N,); group ``episodes``: ``offsets`` int64 (E + 1,),
 ``layout_index`` int32 (E,) (the try that made it), ``layout_seed`` int64 (E,). Attributes: ``task``,
 ``camera``, ``image_size``, ``shadows``, ``multisample``, ``n_episodes``, ``n_episodes_requested``,
-``n_tries``, ``max_steps``, versions, ``config`` (JSON) and ``mask_labels`` (JSON).
+``n_tries``, ``max_steps``, ``split`` (``train``, or ``val`` for ``{task}-val.h5``), versions, ``config``
+(JSON) and ``mask_labels`` (JSON).
 Frame ``t`` of an episode holds the observation before action ``t``; ``success[t]`` is the flag after it.
 """
 
