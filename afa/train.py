@@ -207,6 +207,9 @@ def _concat(data: TrainData, val: TrainData) -> TrainData:
     ) or (data.tokens is not None and val.tokens.shape[1:] != data.tokens.shape[1:]):
         raise ValueError("the validation features do not have the training features' shapes; rebuild them with "
                          "the same PVR")  # fmt: skip
+    t, vt = data.demos_attrs.get("task"), val.demos_attrs.get("task")
+    if t and vt and t != vt:
+        raise ValueError(f"validation demonstrations are of task {vt!r}, training ones of {t!r}")
     for key in ("pvr", "weights_sha256"):
         if key in data.attrs and key in val.attrs and data.attrs[key] != val.attrs[key]:
             raise ValueError(f"validation features were made with {key} {val.attrs[key]!r}, training features "

@@ -45,6 +45,8 @@ def test_dry_run_default_config():
     counts = job_counts(res.stdout)
     # 1 task, 2 PVRs, 4 poolings, 2 seeds trained and evaluated together per (PVR, pooling, task)
     assert counts["demos"] == 1 and counts["features"] == 2 and counts["frame_features"] == 2
+    # demos.n_val_episodes: 1 in the default run: one validation demos file and its features per PVR
+    assert counts["demos_val"] == 1 and counts["features_val"] == 2
     assert counts["train"] == 8 and counts["evaluate"] == 8 and counts["masks"] == 1
     # attention is measured for the poolings that have one: global (the PVR's own) and afa (its query)
     assert counts["attention_metrics"] == 2 * 2
@@ -62,6 +64,7 @@ def test_dry_run_paper_grid_lists_the_full_grid():
     assert counts["train"] == 15 * 4 * 10
     assert counts["features"] == 15 * 10
     assert counts["demos"] == 10
+    assert "demos_val" not in counts and "features_val" not in counts  # the paper: no validation demos
     out = res.stdout
     assert out.count("seed4/rollouts.csv") >= 15 * 4 * 10
 
@@ -114,6 +117,16 @@ def test_tiny_end_to_end_run(tmp_path):
     md = (tmp_path / "reports" / "table_success.md").read_text()
     assert md.count("(random init)") == 4 and "EfficientNet-Lite0 (random init)" not in md  # ... and labelled
     assert set(table["pooling"]) == {"global", "ss", "tl", "afa"}
+    # trained on every demo, validated on the separate validation episode
+    from afa.policy import load_policy
+
+    _, cfg = load_policy(tmp_path / "results/policies/efficientnet_lite0/afa/button-press-wall-v3/seed0/policy.pt")
+    assert cfg["train_episodes"] == 2 and cfg["val_episodes"] == 1
+    curve = pd.read_csv(tmp_path / "results/policies/efficientnet_lite0/afa/button-press-wall-v3/seed0/train_curve.csv")
+    assert curve["val_loss"].notna().all()
+    corr = pd.read_csv(tmp_path / "reports" / "table_correlations.csv")
+    assert corr["scope"].iloc[0] == "vit" and set(corr["scope"]) == {"vit", "all"}
+    assert "efficientnet_lite0" not in ";".join(corr.loc[corr.scope == "vit", "pvrs"].dropna().astype(str))
     metrics = sorted(p.relative_to(tmp_path).as_posix() for p in (tmp_path / "results/analysis/metrics").rglob("*.csv"))
     assert len(metrics) == 2 * 2 * 2 and all(("/global/" in m) or ("/afa/" in m) for m in metrics)
     # nothing half-written is left behind
