@@ -5,6 +5,7 @@ from __future__ import annotations
 import h5py
 import numpy as np
 import pandas as pd
+import pytest
 import torch
 
 from afa.config import EvalConfig, TrainConfig
@@ -15,7 +16,6 @@ from afa.pvr import create_pvr
 from afa.train import train_policies
 
 
-@register_pooling("toymax")
 class ToyMax(Pooling):
     """Channel-wise max over the local tokens, then a learned scale (the worked example of docs/design.md)."""
 
@@ -55,7 +55,17 @@ def _features_for(pvr, tmp_path, image_size: int):
     return feat, demos
 
 
-def test_a_registered_pooling_trains_and_evaluates(tmp_path):
+@pytest.fixture()
+def toymax():
+    """ToyMax registered as "toymax" for one test, then removed (the registry is process-wide)."""
+    from afa.pooling import base
+
+    register_pooling("toymax")(ToyMax)
+    yield ToyMax
+    del base._REGISTRY["toymax"]
+
+
+def test_a_registered_pooling_trains_and_evaluates(tmp_path, toymax):
     assert "toymax" in list_poolings() and get_pooling("toymax").attention_source == "none"
     torch.manual_seed(0)
     pvr = create_pvr("random_vit_t16")
