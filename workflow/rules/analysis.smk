@@ -17,6 +17,7 @@ rule analysis_frames:
         mem_mb=4000,
         runtime=30,
     params:
+        code=code_hash("analysis_frames.py"),
         env=env_params,
         domains=["demo"] + DOMAINS,
         frames_per_domain=config["analysis"]["frames_per_domain"],
@@ -45,6 +46,7 @@ rule frame_features:
         runtime=30,
         gpu=1,
     params:
+        code=code_hash("frame_features.py"),
         weights_dir=config["weights_dir"],
         batch_size=config["features"]["batch_size"],
         device=config["features"]["device"],
@@ -69,29 +71,33 @@ rule masks:
     resources:
         mem_mb=8000,
         runtime=60,
+    params:
+        code=code_hash("masks.py"),
     script:
         "../scripts/masks.py"
 
 
 rule attention_metrics:
-    """Attention mass in the robot+object mask, entropy and top-90% Jaccard of every seed's policy."""
+    """Attention mass in the robot+object mask, entropy and top-90% Jaccard of one seed's policy."""
     input:
         frames="results/analysis/frames/{task}.h5",
         features="results/analysis/features/{pvr}/{task}.h5",
         masks=f"results/analysis/masks/{MASK_SOURCE}/{{task}}.h5",
         policies=metrics_policies,
     output:
-        seed_paths("results/analysis/metrics/{pvr}/{pooling}/{task}/seed{seed}.csv"),
+        "results/analysis/metrics/{pvr}/{pooling}/{task}/seed{seed}.csv",
     log:
-        "logs/analysis/metrics/{pvr}/{pooling}/{task}.log",
+        "logs/analysis/metrics/{pvr}/{pooling}/{task}/seed{seed}.log",
     benchmark:
-        "benchmarks/analysis/metrics/{pvr}/{pooling}/{task}.tsv"
+        "benchmarks/analysis/metrics/{pvr}/{pooling}/{task}/seed{seed}.tsv"
     conda:
         "../envs/afa.yaml"
     threads: 1
     resources:
         mem_mb=4000,
         runtime=30,
+    params:
+        code=pooling_code_hash("attention_metrics.py"),
     script:
         "../scripts/attention_metrics.py"
 
@@ -128,6 +134,7 @@ rule analysis_report:
         mem_mb=4000,
         runtime=30,
     params:
+        code=code_hash("analysis_report.py"),
         bootstrap_reps=config["analysis"]["bootstrap_reps"],
     script:
         "../scripts/analysis_report.py"
@@ -150,5 +157,7 @@ rule sam2_iou:
     resources:
         mem_mb=2000,
         runtime=10,
+    params:
+        code=code_hash("sam2_iou.py"),
     script:
         "../scripts/sam2_iou.py"

@@ -3,6 +3,7 @@ import os
 import re
 import warnings
 
+from afa.codehash import code_hash as _code_hash
 from afa.config import ConfigError, build_configs, validate_config
 from afa.io.manifest import load_manifest
 from afa.io.manifest import weight_file as manifest_weight_file
@@ -69,6 +70,28 @@ ATTENTION_POOLINGS = [p for p in POOLINGS if ATTENTION_SOURCE[p] != "none"]
 QUERY_POOLINGS = [p for p in POOLINGS if ATTENTION_SOURCE[p] == "query"]
 
 
+# -- code-aware rerun triggers (afa.codehash): a `params` entry per rule, so editing the afa code a job runs
+# reruns that job and its downstream; comments, formatting and docstrings rerun nothing.
+def _script(name):
+    return os.path.join(workflow.basedir, "workflow", "scripts", name)
+
+
+def code_hash(script):
+    """Hash of a rule's script and of the afa modules it imports (transitively)."""
+    return _code_hash(_script(script))
+
+
+def pooling_code_hash(script):
+    """Per-pooling hash for jobs of one pooling: its own module plus the shared code, not other poolings'."""
+    from afa.pooling import get_pooling
+
+    def _hash(wildcards):
+        defined_in = get_pooling(wildcards.pooling).__module__
+        return _code_hash(_script(script), pooling_module=defined_in)
+
+    return _hash
+
+
 wildcard_constraints:
     task="|".join(re.escape(t) for t in TASKS),
     pvr="|".join(re.escape(p) for p in PVRS),
@@ -91,6 +114,16 @@ def env_params(wildcards):
 
 def pooling_params(wildcards):
     return POOLING_PARAMS[wildcards.pooling]
+
+
+# Settings that change no output are left out of `params`, so changing them reruns nothing: the scripts
+# read them from the config (evaluate.n_envs: rollouts are seeded per (seed, domain, rollout), tested equal
+# for any n_envs; train.multi_seed: every job trains one seed).
+NO_RERUN = {"evaluate": ("n_envs",), "train": ("multi_seed",)}
+eval_params = {
+    k: v for k, v in config["evaluate"].items() if k not in NO_RERUN["evaluate"]
+}
+train_params = {k: v for k, v in config["train"].items() if k not in NO_RERUN["train"]}
 
 
 # -- weights (resources/weights/manifest.yaml, read by the same torch-free parser as the loaders) ----------
@@ -169,12 +202,12 @@ def attention_figure_policies():
 
 
 def metrics_policies(wildcards):
-    """The policies a metrics job reads: those of a learned query; none for the PVR's own attention."""
+    """The policy a metrics job reads: that of a learned query; none for the PVR's own attention."""
     if ATTENTION_SOURCE[wildcards.pooling] != "query":
         return []
-    return seed_paths(
-        f"results/policies/{wildcards.pvr}/{wildcards.pooling}/{wildcards.task}/seed{{seed}}/policy.pt"
-    )
+    return [
+        f"results/policies/{wildcards.pvr}/{wildcards.pooling}/{wildcards.task}/seed{wildcards.seed}/policy.pt"
+    ]
 
 
 def final_targets():

@@ -13,6 +13,7 @@ rule demos:
         mem_mb=4000,
         runtime=60,
     params:
+        code=code_hash("demos.py"),
         env=env_params,
         demos=config["demos"],
     script:
@@ -38,6 +39,7 @@ rule fig_scenes:
         mem_mb=4000,
         runtime=20,
     params:
+        code=code_hash("fig_scenes.py"),
         env=ENV,
         tasks=TASKS,
         n_per_domain=2,
@@ -62,5 +64,7 @@ rule textures:
     resources:
         mem_mb=2000,
         runtime=10,
+    params:
+        code=code_hash("textures.py"),
     script:
         "../scripts/textures.py"

@@ -1,17 +1,12 @@
 rule evaluate:
-    """Closed-loop rollouts of every seed's policy of a (PVR, pooling, task), in-domain and
-    out-of-domain: lockstep envs, one batched PVR forward per step, the PVR built once per job.
+    """Closed-loop rollouts of one seed's policy of a (PVR, pooling, task), in-domain and
+    out-of-domain: lockstep envs, one batched PVR forward per step. One job per seed.
     """
     input:
-        policies=seed_paths(
-            "results/policies/{pvr}/{pooling}/{task}/seed{seed}/policy.pt"
-        ),
+        policies=["results/policies/{pvr}/{pooling}/{task}/seed{seed}/policy.pt"],
         weights=weight_inputs,
     output:
-        rollouts=expand(
-            "results/eval/{{pvr}}/{{pooling}}/{{task}}/seed{seed}/rollouts.csv",
-            seed=SEEDS,
-        ),
+        rollouts=["results/eval/{pvr}/{pooling}/{task}/seed{seed}/rollouts.csv"],
         frames=[
             report(
                 path,
@@ -19,15 +14,12 @@ rule evaluate:
                 category="Rollouts",
                 subcategory="{pvr} + {pooling}",
             )
-            for path in expand(
-                "results/eval/{{pvr}}/{{pooling}}/{{task}}/seed{seed}/frames.png",
-                seed=SEEDS,
-            )
+            for path in ["results/eval/{pvr}/{pooling}/{task}/seed{seed}/frames.png"]
         ],
     log:
-        "logs/evaluate/{pvr}/{pooling}/{task}.log",
+        "logs/evaluate/{pvr}/{pooling}/{task}/seed{seed}.log",
     benchmark:
-        "benchmarks/evaluate/{pvr}/{pooling}/{task}.tsv"
+        "benchmarks/evaluate/{pvr}/{pooling}/{task}/seed{seed}.tsv"
     conda:
         "../envs/afa.yaml"
     threads: 1
@@ -36,8 +28,9 @@ rule evaluate:
         runtime=240,
         gpu=1,
     params:
+        code=pooling_code_hash("evaluate.py"),
         env=env_params,
-        evaluate=config["evaluate"],
+        evaluate=eval_params,
         weights_dir=config["weights_dir"],
     script:
         "../scripts/evaluate.py"

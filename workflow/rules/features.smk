@@ -17,6 +17,7 @@ rule features:
         runtime=60,
         gpu=1,
     params:
+        code=code_hash("features.py"),
         weights_dir=config["weights_dir"],
         batch_size=config["features"]["batch_size"],
         device=config["features"]["device"],

@@ -37,6 +37,7 @@ rule lerobot_export:
         mem_mb=4000,
         runtime=30,
     params:
+        code=code_hash("lerobot_export.py"),
         fps=config["lerobot"]["export_fps"],
         preset=config["lerobot"]["export_preset"],
         crf=config["lerobot"]["export_crf"],
@@ -63,6 +64,7 @@ rule real_import:
         mem_mb=8000,
         runtime=120,
     params:
+        code=code_hash("real_import.py"),
         real=real_import_params,
     script:
         "../scripts/real_import.py"
@@ -103,6 +105,7 @@ rule real_train:
         runtime=240,
         gpu=1,
     params:
+        code=pooling_code_hash("real_train.py"),
         seeds=SEEDS,
         train=config["train"],
         pooling_params=pooling_params,
@@ -130,6 +133,7 @@ rule real_offline:
         mem_mb=4000,
         runtime=30,
     params:
+        code=pooling_code_hash("real_offline.py"),
         tolerance=config["lerobot"]["tolerance"],
     script:
         "../scripts/real_offline.py"
@@ -152,6 +156,7 @@ rule real_table:
     conda:
         "../envs/afa.yaml"
     params:
+        code=code_hash("real_table.py"),
         reps=config["lerobot"]["bootstrap_reps"],
     script:
         "../scripts/real_table.py"
@@ -172,6 +177,7 @@ rule fig_attention_real:
     conda:
         "../envs/afa.yaml"
     params:
+        code=code_hash("fig_attention_real.py"),
         frames=config["lerobot"]["attention_frames"],
     script:
         "../scripts/fig_attention_real.py"

@@ -28,6 +28,7 @@ rule report:
         mem_mb=2000,
         runtime=10,
     params:
+        code=code_hash("report.py"),
         bootstrap_reps=config["report"]["bootstrap_reps"],
     script:
         "../scripts/report.py"
@@ -47,5 +48,7 @@ rule table_pvrs:
     resources:
         mem_mb=1000,
         runtime=5,
+    params:
+        code=code_hash("table_pvrs.py"),
     script:
         "../scripts/table_pvrs.py"

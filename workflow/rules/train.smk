@@ -1,68 +1,29 @@
-if config["train"]["multi_seed"]:
-
-    rule train:
-        """Behaviour cloning of every seed of a (PVR, pooling, task) together in one process."""
-        input:
-            features="results/features/{pvr}/{task}.h5",
-            demos="results/demos/{task}.h5",
-        output:
-            policies=expand(
-                "results/policies/{{pvr}}/{{pooling}}/{{task}}/seed{seed}/policy.pt",
-                seed=SEEDS,
-            ),
-            curves=expand(
-                "results/policies/{{pvr}}/{{pooling}}/{{task}}/seed{seed}/train_curve.csv",
-                seed=SEEDS,
-            ),
-            plots=expand(
-                "results/policies/{{pvr}}/{{pooling}}/{{task}}/seed{seed}/train_curve.png",
-                seed=SEEDS,
-            ),
-        log:
-            "logs/train/{pvr}/{pooling}/{task}.log",
-        benchmark:
-            "benchmarks/train/{pvr}/{pooling}/{task}.tsv"
-        conda:
-            "../envs/afa.yaml"
-        threads: 1
-        resources:
-            mem_mb=8000,
-            runtime=240,
-            gpu=1,
-        params:
-            seeds=SEEDS,
-            train=config["train"],
-            pooling_params=pooling_params,
-        script:
-            "../scripts/train.py"
-
-else:
-
-    rule train:
-        """Behaviour cloning of one seed of a (PVR, pooling, task)."""
-        input:
-            features="results/features/{pvr}/{task}.h5",
-            demos="results/demos/{task}.h5",
-        output:
-            policies=["results/policies/{pvr}/{pooling}/{task}/seed{seed}/policy.pt"],
-            curves=[
-                "results/policies/{pvr}/{pooling}/{task}/seed{seed}/train_curve.csv"
-            ],
-            plots=["results/policies/{pvr}/{pooling}/{task}/seed{seed}/train_curve.png"],
-        log:
-            "logs/train/{pvr}/{pooling}/{task}/seed{seed}.log",
-        benchmark:
-            "benchmarks/train/{pvr}/{pooling}/{task}/seed{seed}.tsv"
-        conda:
-            "../envs/afa.yaml"
-        threads: 1
-        resources:
-            mem_mb=8000,
-            runtime=120,
-            gpu=1,
-        params:
-            seeds=lambda wc: [int(wc.seed)],
-            train=config["train"],
-            pooling_params=pooling_params,
-        script:
-            "../scripts/train.py"
+rule train:
+    """Behaviour cloning of one seed of a (PVR, pooling, task). One job per seed, so adding a seed trains
+    that seed only; a seed's policy does not depend on which other seeds are configured.
+    """
+    input:
+        features="results/features/{pvr}/{task}.h5",
+        demos="results/demos/{task}.h5",
+    output:
+        policies=["results/policies/{pvr}/{pooling}/{task}/seed{seed}/policy.pt"],
+        curves=["results/policies/{pvr}/{pooling}/{task}/seed{seed}/train_curve.csv"],
+        plots=["results/policies/{pvr}/{pooling}/{task}/seed{seed}/train_curve.png"],
+    log:
+        "logs/train/{pvr}/{pooling}/{task}/seed{seed}.log",
+    benchmark:
+        "benchmarks/train/{pvr}/{pooling}/{task}/seed{seed}.tsv"
+    conda:
+        "../envs/afa.yaml"
+    threads: 1
+    resources:
+        mem_mb=8000,
+        runtime=120,
+        gpu=1,
+    params:
+        code=pooling_code_hash("train.py"),
+        seeds=lambda wc: [int(wc.seed)],
+        train=train_params,
+        pooling_params=pooling_params,
+    script:
+        "../scripts/train.py"

@@ -24,6 +24,7 @@ rule fetch_weight:
         mem_mb=2000,
         runtime=60,
     params:
+        code=code_hash("fetch_weight.py"),
         pvr=pvr_of_weight_file,
     script:
         "../scripts/fetch_weight.py"

@@ -1,9 +1,9 @@
-"""Rule train: behaviour cloning of the policies of one (PVR, pooling, task), one folder per seed."""
+"""Rule train: behaviour cloning of one seed's policy of a (PVR, pooling, task)."""
 
 from pathlib import Path
 
 from afa.config import TrainConfig
-from afa.utils import resolve_device, set_threads, setup_logging
+from afa.utils import set_threads, setup_logging
 
 setup_logging(snakemake.log[0])
 set_threads(snakemake.threads)
@@ -18,7 +18,5 @@ train_policies(
     cfg=cfg,
     out_dirs=[Path(p).parent for p in snakemake.output.policies],
     pooling_params=snakemake.params.pooling_params,
-    # Stacked parameters (vmap) pay off on a GPU; on a CPU the seeds train one after another in this
-    # same process, which measured faster (AFA, C=1280, 2 seeds: 7.2 vs 5.3 steps/s; bench/README.md).
-    stacked=cfg.multi_seed and resolve_device(cfg.device).startswith("cuda"),
+    stacked=False,  # one seed per job (a seed's policy must not depend on which seeds are configured)
 )

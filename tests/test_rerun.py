@@ -1,0 +1,205 @@
+"""What a rerun recomputes: code edits, added seeds, settings that change nothing, one PVR's partial rerun.
+
+Every test dry-runs the real workflow (a copy of this repository, so its code can be edited) on the tiny
+config against a completed run's metadata. The completed run is recorded with ``snakemake --touch``: every
+output exists (empty) and every job's params, code and input are recorded exactly as after a real run, so
+the job counts below are those a real run would rerun, in seconds instead of minutes.
+"""
+
+from __future__ import annotations
+
+import os
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+COPIED = ["Snakefile", "config.yaml", "afa", "workflow", "config", "resources", "profiles"]
+TINY = ["--configfile", "tests/config/tiny.yaml"]
+
+
+def job_counts(stdout: str) -> dict[str, int]:
+    """The "Job stats" table of a dry run: rule -> number of jobs (with "total")."""
+    lines = stdout.splitlines()
+    start = next(i for i, line in enumerate(lines) if line.startswith("Job stats"))
+    counts = {}
+    for line in lines[start + 3 :]:
+        parts = line.split()
+        if len(parts) != 2 or not parts[1].isdigit():
+            break
+        counts[parts[0]] = int(parts[1])
+    return counts
+
+
+class Repo:
+    """A copy of the repository with a run folder of the tiny config whose every job is recorded as done."""
+
+    def __init__(self, root: Path):
+        self.src = root / "repo"
+        self.run_dir = root / "run"
+        self.src.mkdir()
+        for name in COPIED:
+            path = ROOT / name
+            if path.is_symlink():
+                os.symlink(os.readlink(path), self.src / name)
+            elif path.is_dir():
+                shutil.copytree(path, self.src / name, ignore=shutil.ignore_patterns("__pycache__"))
+            else:
+                shutil.copy2(path, self.src / name)
+        (self.src / "tests" / "config").mkdir(parents=True)
+        shutil.copy2(ROOT / "tests/config/tiny.yaml", self.src / "tests/config/tiny.yaml")
+        self.run_dir.mkdir()
+        shutil.copytree(self.src / "tests", self.run_dir / "tests")
+
+    def snakemake(self, *args: str, timeout: int = 180) -> subprocess.CompletedProcess:
+        env = dict(os.environ, PYTHONPATH=str(self.src), MUJOCO_GL=os.environ.get("MUJOCO_GL", "egl"))
+        env.pop("SNAKEMAKE_PROFILE", None)
+        return subprocess.run(
+            [sys.executable, "-m", "snakemake", "--snakefile", str(self.src / "Snakefile"), *args],
+            cwd=self.run_dir,
+            env=env,
+            capture_output=True,
+            text=True,
+            timeout=timeout,
+        )
+
+    def complete(self, *config: str) -> None:
+        """Record a finished run: create every output (empty), then --touch every job."""
+        res = self.snakemake("--summary", *TINY, *config)
+        assert res.returncode == 0, res.stderr[-3000:]
+        for line in res.stdout.splitlines()[1:]:
+            path = self.run_dir / line.split("\t")[0]
+            path.parent.mkdir(parents=True, exist_ok=True)
+            path.touch()
+        res = self.snakemake("--touch", "--forceall", "--cores", "1", *TINY, *config)
+        assert res.returncode == 0, res.stderr[-3000:]
+
+    def planned(self, *args: str) -> dict[str, int]:
+        """Job counts of a dry run (empty when nothing is to be done)."""
+        res = self.snakemake("-n", *TINY, *args)
+        assert res.returncode == 0, res.stderr[-3000:]
+        if "Nothing to be done" in res.stdout + res.stderr:
+            return {}
+        return job_counts(res.stdout)
+
+    def edit(self, rel: str, old: str, new: str) -> str:
+        path = self.src / rel
+        text = path.read_text()
+        assert old in text, f"{old!r} not in {rel}"
+        path.write_text(text.replace(old, new, 1))
+        return text
+
+
+@pytest.fixture(scope="module")
+def repo(tmp_path_factory):
+    r = Repo(tmp_path_factory.mktemp("rerun"))
+    r.complete()
+    assert r.planned() == {}
+    return r
+
+
+def _restore(repo: Repo, rel: str, text: str) -> None:
+    (repo.src / rel).write_text(text)
+    assert repo.planned() == {}
+
+
+def test_comment_and_docstring_edits_rerun_nothing(repo):
+    rel = "afa/evaluate.py"
+    text = repo.edit(
+        rel,
+        "\nfrom afa.config import EvalConfig\n",
+        "\n# a new comment\n\n\nfrom afa.config import EvalConfig  # why\n",
+    )
+    try:
+        assert repo.planned() == {}
+        path = repo.src / rel
+        first = path.read_text().index('"""', 10)  # a docstring of the module's body changed
+        path.write_text(path.read_text()[:first] + " (reworded)" + path.read_text()[first:])
+        assert repo.planned() == {}
+    finally:
+        _restore(repo, rel, text)
+
+
+def test_editing_evaluate_reruns_evaluation_and_its_downstream_only(repo):
+    text = repo.edit(
+        "afa/evaluate.py",
+        "\nfrom afa.config import EvalConfig\n",
+        "\nfrom afa.config import EvalConfig\n\nCHANGED = 1\n",
+    )
+    try:
+        counts = repo.planned()
+        # 2 PVRs x 4 poolings x 2 seeds, then the success table/figure and the correlations that read it
+        assert counts == {"evaluate": 16, "report": 1, "analysis_report": 1, "all": 1, "total": 19}
+    finally:
+        _restore(repo, "afa/evaluate.py", text)
+
+
+def test_editing_one_pooling_reruns_that_poolings_policies_only(repo):
+    rel = "afa/pooling/spatial_softmax.py"
+    text = repo.edit(rel, "\nimport torch\n", "\nimport torch\n\nCHANGED = 1\n")
+    try:
+        counts = repo.planned()
+        # ss: 2 PVRs x 2 seeds trained and evaluated; it has no attention, so no metrics job
+        # (table_pvrs reads the pooling registry through afa.report)
+        assert counts == {
+            "train": 4,
+            "evaluate": 4,
+            "report": 1,
+            "analysis_report": 1,
+            "table_pvrs": 1,
+            "all": 1,
+            "total": 12,
+        }
+    finally:
+        _restore(repo, rel, text)
+
+
+def test_editing_shared_training_code_reruns_every_policy(repo):
+    text = repo.edit("afa/seeds.py", "\nimport torch\n", "\nimport torch\n\nCHANGED = 1\n")
+    try:
+        counts = repo.planned()
+        assert counts["train"] == 16 and counts["evaluate"] == 16 and "features" not in counts
+        assert counts["attention_metrics"] == 4  # the afa policies' metrics read the retrained policies
+    finally:
+        _restore(repo, "afa/seeds.py", text)
+
+
+def test_adding_a_seed_trains_and_evaluates_that_seed_only(repo):
+    counts = repo.planned("--config", "seeds=[0, 1, 2]")
+    # the new seed of 2 PVRs x 4 poolings; its metrics for global and afa; the reports
+    assert counts["train"] == 8 and counts["evaluate"] == 8 and counts["attention_metrics"] == 4
+    assert counts["total"] == 8 + 8 + 4 + 3
+
+
+def test_settings_that_change_no_output_rerun_nothing(repo):
+    assert repo.planned("--config", "evaluate={n_envs: 3}") == {}
+    assert repo.planned("--config", "train={multi_seed: false}") == {}
+    # a setting that changes results does rerun
+    assert repo.planned("--config", "evaluate={max_steps: 7}")["evaluate"] == 16
+
+
+def test_rerun_one_pvr_leaves_the_other_pvrs_alone(repo):
+    """README "Rerun one PVR": everything of one PVR, then the reports over all PVRs."""
+    # the README's command, with the shell's expansion of its globs written out
+    forced = [
+        "results/features/efficientnet_lite0/button-press-wall-v3.h5",
+        "results/analysis/features/efficientnet_lite0/button-press-wall-v3.h5",
+    ]
+    res = repo.snakemake("-n", *TINY, "--forcerun", *forced)
+    assert res.returncode == 0, res.stderr[-3000:]
+    # 1 of 2 feature caches, 8 of 16 policies and evaluations, 2 of 4 metrics; the reports over both PVRs
+    assert job_counts(res.stdout) == {
+        "features": 1,
+        "frame_features": 1,
+        "train": 8,
+        "evaluate": 8,
+        "attention_metrics": 2,
+        "report": 1,
+        "analysis_report": 1,
+        "all": 1,
+        "total": 23,
+    }
+    assert "wildcards: pvr=random_vit_t16" not in res.stdout
