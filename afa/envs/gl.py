@@ -4,7 +4,17 @@ from __future__ import annotations
 
 import os
 
-__all__ = ["ensure_gl_backend", "GLBackendError", "gl_error_message", "preload_torchvision"]
+__all__ = [
+    "BACKENDS",
+    "ensure_gl_backend",
+    "check_display",
+    "GLBackendError",
+    "gl_error_message",
+    "preload_torchvision",
+]
+
+# The values of MUJOCO_GL that MuJoCo accepts.
+BACKENDS = ("egl", "osmesa", "glfw")
 
 
 class GLBackendError(RuntimeError):
@@ -14,7 +24,22 @@ class GLBackendError(RuntimeError):
 def ensure_gl_backend() -> str:
     """Default ``MUJOCO_GL`` to ``egl`` (headless) unless the user chose one; call before importing mujoco."""
     os.environ.setdefault("MUJOCO_GL", "egl")
-    return os.environ["MUJOCO_GL"]
+    backend = os.environ["MUJOCO_GL"]
+    if backend.lower() not in BACKENDS:  # mujoco's own import would fail with a bare RuntimeError
+        raise GLBackendError(gl_error_message(ValueError(f"{backend!r} is not one of {', '.join(BACKENDS)}")))
+    return backend
+
+
+def check_display() -> None:
+    """Raise GLBackendError when ``MUJOCO_GL=glfw`` has no display to open a window on.
+
+    Called before a renderer is made: without a display mujoco's renderer fails half-built and its
+    destructor adds an unrelated AttributeError after the real cause.
+    """
+    if os.environ.get("MUJOCO_GL", "").lower() == "glfw" and not (
+        os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")
+    ):
+        raise GLBackendError(gl_error_message(RuntimeError("glfw needs a display and DISPLAY is not set")))
 
 
 def preload_torchvision() -> None:

@@ -11,7 +11,7 @@ import math
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
 
-from afa.envs.gl import GLBackendError, ensure_gl_backend, gl_error_message, preload_torchvision
+from afa.envs.gl import GLBackendError, check_display, ensure_gl_backend, gl_error_message, preload_torchvision
 
 ensure_gl_backend()  # before mujoco is imported
 preload_torchvision()  # before any GL context: a later import segfaults
@@ -95,6 +95,7 @@ class VisuomotorEnv:
         """The env's one renderer, created on first use (raises GLBackendError if GL is unusable)."""
         if self._renderer is None:
             size = self.cfg.image_size
+            check_display()
             try:
                 self._renderer = mujoco.Renderer(self.model, size, size)
             except Exception as e:  # FatalError, RuntimeError, ImportError from PyOpenGL ...
