@@ -11,7 +11,13 @@ import math
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
 
-from afa.envs.gl import GLBackendError, check_display, ensure_gl_backend, gl_error_message, preload_torchvision
+from afa.envs.gl import (
+    GLBackendError,
+    check_display,
+    ensure_gl_backend,
+    gl_error_message,
+    preload_torchvision,
+)
 
 ensure_gl_backend()  # before mujoco is imported
 preload_torchvision()  # before any GL context: a later import segfaults

@@ -165,7 +165,7 @@ def create_pvr(
     if not random_init:
         entry = W.manifest_entry(name, manifest)
         path = W.resolve_weights(entry, weights_dir)  # raises before any work
-        sha = W.verify_file(path, entry.sha256)
+        sha = W.verify_file(path, entry.sha256, package=entry.package)
         sd = W.read_state_dict(path)
     model = spec.build()
     if sd is not None:
