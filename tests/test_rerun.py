@@ -190,16 +190,56 @@ def test_rerun_one_pvr_leaves_the_other_pvrs_alone(repo):
     ]
     res = repo.snakemake("-n", *TINY, "--forcerun", *forced)
     assert res.returncode == 0, res.stderr[-3000:]
-    # 1 of 2 feature caches, 8 of 16 policies and evaluations, 2 of 4 metrics; the reports over both PVRs
+    # 1 of 2 feature caches, 8 of 16 policies and evaluations, 4 of 8 metrics; the reports over both PVRs
     assert job_counts(res.stdout) == {
         "features": 1,
         "frame_features": 1,
         "train": 8,
         "evaluate": 8,
-        "attention_metrics": 2,
+        "attention_metrics": 4,
         "report": 1,
         "analysis_report": 1,
         "all": 1,
-        "total": 23,
+        "total": 25,
     }
     assert "wildcards: pvr=random_vit_t16" not in res.stdout
+
+
+def test_the_default_profile_loads(repo):
+    res = repo.snakemake("-n", *TINY)
+    assert (
+        f"Using workflow specific profile {repo.src}/profiles/default for setting" in res.stdout + res.stderr
+    )
+    res = repo.snakemake("-n", *TINY, "--workflow-profile", "none")
+    assert "profiles/default" not in res.stdout + res.stderr
+
+
+def test_after_kill_9_unlock_then_the_same_command_finishes(repo):
+    """README "Reproducibility and faults": a killed run leaves a lock; --unlock once, then the same command."""
+    import signal
+    import time
+
+    cmd = ["--cores", "1", *TINY, "--forcerun", "table_pvrs", "--", "reports/table_pvrs.md"]
+    env = dict(os.environ, PYTHONPATH=str(repo.src), MUJOCO_GL=os.environ.get("MUJOCO_GL", "egl"))
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "snakemake", "--snakefile", str(repo.src / "Snakefile"), *cmd],
+        cwd=repo.run_dir,
+        env=env,
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.DEVNULL,
+        start_new_session=True,
+    )
+    locks = repo.run_dir / ".snakemake" / "locks"
+    deadline = time.monotonic() + 120
+    while not (locks.is_dir() and any(locks.iterdir())) and time.monotonic() < deadline:
+        time.sleep(0.2)
+    os.killpg(proc.pid, signal.SIGKILL)  # the run and the job it started
+    proc.wait(timeout=30)
+    assert any(locks.iterdir()), "no lock to test: the run finished before it was killed"
+
+    res = repo.snakemake(*cmd)
+    assert res.returncode != 0 and "--unlock" in res.stdout + res.stderr
+    assert repo.snakemake("--unlock", *TINY).returncode == 0
+    res = repo.snakemake(*cmd)
+    assert res.returncode == 0, res.stderr[-3000:]
+    assert (repo.run_dir / "reports/table_pvrs.md").stat().st_size > 0  # written by the job, not empty

@@ -43,11 +43,11 @@ def test_dry_run_default_config():
     res = _snakemake("-n", "--forceall")  # every job, even where results/ is already complete
     assert res.returncode == 0, res.stderr[-3000:]
     counts = job_counts(res.stdout)
-    # 1 task, 2 PVRs, 4 poolings, 2 seeds trained and evaluated together per (PVR, pooling, task)
+    # 1 task, 2 PVRs, 4 poolings, 2 seeds: one train and one evaluate job per seed
     assert counts["demos"] == 1 and counts["features"] == 2 and counts["frame_features"] == 2
-    assert counts["train"] == 8 and counts["evaluate"] == 8 and counts["masks"] == 1
+    assert counts["train"] == 16 and counts["evaluate"] == 16 and counts["masks"] == 1
     # attention is measured for the poolings that have one: global (the PVR's own) and afa (its query)
-    assert counts["attention_metrics"] == 2 * 2
+    assert counts["attention_metrics"] == 2 * 2 * 2
     assert counts["report"] == counts["analysis_report"] == counts["all"] == 1
     assert "sam2_iou" not in counts  # no SAM2 checkpoint configured
 
@@ -56,10 +56,9 @@ def test_dry_run_paper_grid_lists_the_full_grid():
     res = _snakemake("-n", "--forceall", "reports/fig_results.pdf", "--configfile", "config/paper.yaml")
     assert res.returncode == 0, res.stderr[-3000:]
     counts = job_counts(res.stdout)
-    # 15 PVRs x 4 poolings x 10 tasks x 5 seeds policies; the seeds of a (PVR, pooling, task) are trained
-    # together in one job and evaluated together in one job (one output folder per seed)
-    assert counts["evaluate"] == 15 * 4 * 10
-    assert counts["train"] == 15 * 4 * 10
+    # 15 PVRs x 4 poolings x 10 tasks x 5 seeds policies, one train and one evaluate job per seed
+    assert counts["evaluate"] == 15 * 4 * 10 * 5
+    assert counts["train"] == 15 * 4 * 10 * 5
     assert counts["features"] == 15 * 10
     assert counts["demos"] == 10
     out = res.stdout
@@ -114,7 +113,9 @@ def test_tiny_end_to_end_run(tmp_path):
     md = (tmp_path / "reports" / "table_success.md").read_text()
     assert md.count("(random init)") == 4 and "EfficientNet-Lite0 (random init)" not in md  # ... and labelled
     assert set(table["pooling"]) == {"global", "ss", "tl", "afa"}
-    metrics = sorted(p.relative_to(tmp_path).as_posix() for p in (tmp_path / "results/analysis/metrics").rglob("*.csv"))
+    metrics = sorted(
+        p.relative_to(tmp_path).as_posix() for p in (tmp_path / "results/analysis/metrics").rglob("*.csv")
+    )
     assert len(metrics) == 2 * 2 * 2 and all(("/global/" in m) or ("/afa/" in m) for m in metrics)
     # nothing half-written is left behind
     leftovers = [p for p in tmp_path.rglob("*.tmp*")]

@@ -107,12 +107,12 @@ properties:
     default: {}
     properties:
       batch_size:
-        description: Frames per PVR forward.
+        description: "Frames per PVR forward. Changes the features in the last floating-point bits only (batched kernels sum in another order); it is a rerun trigger."
         type: integer
         minimum: 1
         default: 32
       device:
-        description: "Torch device: auto (GPU when there is one), cpu, cuda, cuda:N."
+        description: "Torch device: auto (GPU when there is one), cpu, cuda, cuda:N. A GPU and a CPU give slightly different features (floating-point kernels), and so slightly different policies downstream; 'auto' resolves on the machine that runs the job, so a run is reproducible bit for bit only on the same kind of device."
         type: string
         pattern: "^(auto|cpu|cuda(:[0-9]+)?)$"
         default: auto
@@ -123,7 +123,7 @@ properties:
     default: {}
     properties:
       steps: {description: Optimiser steps (the paper uses 80K)., type: integer, minimum: 1, default: 80000}
-      batch_size: {description: Mini-batch size (the paper uses 128)., type: integer, minimum: 1, default: 128}
+      batch_size: {description: "Mini-batch size (the paper uses 128). Changes the training itself (which frames each step sees), so it changes the policies.", type: integer, minimum: 1, default: 128}
       lr: {description: Peak learning rate of Adam., type: number, exclusiveMinimum: 0, default: 0.0001}
       warmup_steps: {description: Linear warm-up steps before the cosine decay., type: integer, minimum: 0, default: 1000}
       weight_decay: {description: Adam weight decay., type: number, minimum: 0, default: 0.0}
@@ -135,9 +135,9 @@ properties:
         default: [256, 256, 256]
       action_std: {description: Fixed standard deviation of the Gaussian policy., type: number, exclusiveMinimum: 0, default: 0.1}
       val_fraction: {description: Fraction of demonstration episodes held out for the validation loss., type: number, minimum: 0, exclusiveMaximum: 1, default: 0.1}
-      multi_seed: {description: "Train all seeds of a (PVR, pooling, task) in one job: stacked parameters (vmap) on a GPU, one after another on a CPU, where that is faster.", type: boolean, default: true}
+      multi_seed: {description: "No effect on the workflow, kept so older configs load: every train job owns one seed, so adding a seed trains that seed only and a seed's policy does not depend on which seeds are configured. Not a rerun trigger.", type: boolean, default: true}
       eval_every: {description: Steps between rows of the training curve (validation and mean training loss)., type: integer, minimum: 1, default: 1000}
-      device: {description: "Torch device for training (auto, cpu, cuda, cuda:N).", type: string, pattern: "^(auto|cpu|cuda(:[0-9]+)?)$", default: auto}
+      device: {description: "Torch device for training (auto, cpu, cuda, cuda:N). CPU and GPU give slightly different policies (floating-point kernels); bit-identical only on the same kind of device.", type: string, pattern: "^(auto|cpu|cuda(:[0-9]+)?)$", default: auto}
   evaluate:
     description: Closed-loop evaluation in-domain and out-of-domain.
     type: object
@@ -153,10 +153,10 @@ properties:
         default: [id, lighting, texture]
       n_rollouts: {description: Rollouts per domain and policy., type: integer, minimum: 1, default: 25}
       max_steps: {description: Maximum steps of a rollout (the paper uses 175)., type: integer, minimum: 1, maximum: 500, default: 175}
-      n_envs: {description: Environments stepped in lockstep with one batched PVR forward., type: integer, minimum: 1, default: 8}
+      n_envs: {description: "Environments stepped in lockstep with one batched PVR forward. Changes no output (each rollout is seeded by (seed, domain, rollout); tested) and is not a rerun trigger.", type: integer, minimum: 1, default: 8}
       deterministic: {description: Act with the Gaussian mean instead of sampling the truncated Gaussian., type: boolean, default: false}
       max_failed_fraction: {description: Fail the job when more rollouts than this fraction raise inside the simulator., type: number, minimum: 0, maximum: 1, default: 0.1}
-      device: {description: "Torch device for evaluation (auto, cpu, cuda, cuda:N).", type: string, pattern: "^(auto|cpu|cuda(:[0-9]+)?)$", default: auto}
+      device: {description: "Torch device for evaluation (auto, cpu, cuda, cuda:N). CPU and GPU can differ slightly (floating-point kernels), which can flip a borderline rollout.", type: string, pattern: "^(auto|cpu|cuda(:[0-9]+)?)$", default: auto}
   analysis:
     description: Attention analysis (masks, attention mass and entropy, correlation with OOD success).
     type: object
