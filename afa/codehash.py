@@ -143,7 +143,9 @@ def code_hash(script: str | Path, pooling_module: str | None = None, root: Path 
     Returns:
         16 hex digits; equal whenever the code differs only in comments, formatting or docstrings.
     """
-    graph = _graph(str(Path(root).resolve()) if root is not None else str(package_dir()))
+    folder = Path(root).resolve() if root is not None else package_dir()
+    stamp = tuple((str(f), f.stat().st_mtime_ns, f.stat().st_size) for f in sorted(folder.rglob("*.py")))
+    graph = _graph(str(folder), stamp)  # parsed once per state of the files, re-parsed after an edit
     digest = hashlib.sha256(normalized_code(Path(script)).encode())
     for mod in sorted(graph.job_modules(Path(script), pooling_module)):
         digest.update(f"\0{mod}\0".encode())
@@ -152,5 +154,5 @@ def code_hash(script: str | Path, pooling_module: str | None = None, root: Path 
 
 
 @cache
-def _graph(root: str) -> CodeGraph:
+def _graph(root: str, stamp: tuple) -> CodeGraph:
     return CodeGraph(Path(root))

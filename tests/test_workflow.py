@@ -73,10 +73,13 @@ def test_bad_config_stops_before_any_job():
 
 
 def test_unknown_pooling_or_pooling_argument_stops_before_any_job():
+    # (with the default profile loaded, Snakemake prints the error on stdout)
     res = _snakemake("-n", "--config", "poolings=[maxpool]")
-    assert res.returncode != 0 and "maxpool" in res.stderr and "afa, global, ss, tl" in res.stderr
+    out = res.stdout + res.stderr
+    assert res.returncode != 0 and "maxpool" in out and "afa, global, ss, tl" in out
     res = _snakemake("-n", "--config", "pooling_params={tl: {tokens: 8}}")
-    assert res.returncode != 0 and "pooling_params.tl" in res.stderr and "num_tokens" in res.stderr
+    out = res.stdout + res.stderr
+    assert res.returncode != 0 and "pooling_params.tl" in out and "num_tokens" in out
 
 
 @pytest.mark.e2e

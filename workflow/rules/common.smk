@@ -81,13 +81,18 @@ def code_hash(script):
     return _code_hash(_script(script))
 
 
+_POOLING_HASHES = {}
+
+
 def pooling_code_hash(script):
     """Per-pooling hash for jobs of one pooling: its own module plus the shared code, not other poolings'."""
     from afa.pooling import get_pooling
 
     def _hash(wildcards):
-        defined_in = get_pooling(wildcards.pooling).__module__
-        return _code_hash(_script(script), pooling_module=defined_in)
+        key = (script, get_pooling(wildcards.pooling).__module__)
+        if key not in _POOLING_HASHES:  # once per (script, pooling): the code does not change mid-run
+            _POOLING_HASHES[key] = _code_hash(_script(script), pooling_module=key[1])
+        return _POOLING_HASHES[key]
 
     return _hash
 
