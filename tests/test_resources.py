@@ -48,8 +48,8 @@ def test_every_cluster_request_is_capped_to_the_node():
 
 
 def test_requests_follow_the_config(tmp_path):
-    (tmp_path / "one.yaml").write_text("seeds: [0]\ntrain: {steps: 20000}\n")
-    (tmp_path / "five.yaml").write_text("seeds: [0, 1, 2, 3, 4]\ntrain: {steps: 20000}\n")
+    (tmp_path / "one.yaml").write_text("seeds: [0]\ntrain: {steps: 4000}\n")
+    (tmp_path / "five.yaml").write_text("seeds: [0]\ntrain: {steps: 20000}\n")
     one = _dry_run("--configfile", str(tmp_path / "one.yaml"))
     five = _dry_run("--configfile", str(tmp_path / "five.yaml"))
     assert one.returncode == 0 and five.returncode == 0, (one.stderr[-2000:], five.stderr[-2000:])
@@ -57,7 +57,7 @@ def test_requests_follow_the_config(tmp_path):
     def train(stdout):
         return {int(r["runtime"]) for rule, r in _resources(stdout) if rule == "train"}
 
-    # 5 stacked seeds take 5x the steps of one: the runtime grows with them (5 + seconds / 60 minutes)
+    # a job trains one seed; 5x the steps ask for about 5x the minutes (5 + seconds / 60 minutes)
     assert min(train(five.stdout)) > 4 * min(train(one.stdout)) - 25, (train(one.stdout), train(five.stdout))
     partitions = _dry_run("--config", "cluster={cpu_partition: short, gpu_partition: a100}")
     assert partitions.returncode == 0, partitions.stderr[-2000:]

@@ -43,13 +43,13 @@ def test_dry_run_default_config():
     res = _snakemake("-n", "--forceall")  # every job, even where results/ is already complete
     assert res.returncode == 0, res.stderr[-3000:]
     counts = job_counts(res.stdout)
-    # 1 task, 2 PVRs, 4 poolings, 2 seeds trained and evaluated together per (PVR, pooling, task)
+    # 1 task, 2 PVRs, 4 poolings, 2 seeds: one train and one evaluate job per seed
     assert counts["demos"] == 1 and counts["features"] == 2 and counts["frame_features"] == 2
     # demos.n_val_episodes: 1 in the default run: one validation demos file and its features per PVR
     assert counts["demos_val"] == 1 and counts["features_val"] == 2
-    assert counts["train"] == 8 and counts["evaluate"] == 8 and counts["masks"] == 1
+    assert counts["train"] == 16 and counts["evaluate"] == 16 and counts["masks"] == 1
     # attention is measured for the poolings that have one: global (the PVR's own) and afa (its query)
-    assert counts["attention_metrics"] == 2 * 2
+    assert counts["attention_metrics"] == 2 * 2 * 2
     assert counts["report"] == counts["analysis_report"] == counts["all"] == 1
     assert "sam2_iou" not in counts  # no SAM2 checkpoint configured
 
@@ -58,10 +58,9 @@ def test_dry_run_paper_grid_lists_the_full_grid():
     res = _snakemake("-n", "--forceall", "reports/fig_results.pdf", "--configfile", "config/paper.yaml")
     assert res.returncode == 0, res.stderr[-3000:]
     counts = job_counts(res.stdout)
-    # 14 PVRs x 4 poolings x 10 tasks x 5 seeds policies; the seeds of a (PVR, pooling, task) are trained
-    # together in one job and evaluated together in one job (one output folder per seed)
-    assert counts["evaluate"] == 14 * 4 * 10
-    assert counts["train"] == 14 * 4 * 10
+    # 14 PVRs x 4 poolings x 10 tasks x 5 seeds policies, one train and one evaluate job per seed
+    assert counts["evaluate"] == 14 * 4 * 10 * 5
+    assert counts["train"] == 14 * 4 * 10 * 5
     assert counts["features"] == 14 * 10
     assert counts["demos"] == 10
     assert "demos_val" not in counts and "features_val" not in counts  # the paper: no validation demos
@@ -77,6 +76,7 @@ def test_bad_config_stops_before_any_job():
 
 
 def test_unknown_pooling_or_pooling_argument_stops_before_any_job():
+    # (with the default profile loaded, Snakemake prints the error on stdout)
     res = _snakemake("-n", "--config", "poolings=[maxpool]")
     out = res.stdout + res.stderr
     assert res.returncode != 0 and "'poolings': unknown pooling 'maxpool'" in out and "afa, global, ss, tl" in out

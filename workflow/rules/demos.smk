@@ -17,6 +17,7 @@ rule demos:
         slurm_partition=CPU_PARTITION,
         slurm_account=slurm_account(),
     params:
+        code=code_hash("demos.py"),
         env=env_params,
         demos=config["demos"],
         split="train",
@@ -59,6 +60,7 @@ rule fig_scenes:
         slurm_partition=CPU_PARTITION,
         slurm_account=slurm_account(),
     params:
+        code=code_hash("fig_scenes.py"),
         env=ENV,
         tasks=TASKS,
         n_per_domain=2,
@@ -86,5 +88,7 @@ rule textures:
         cpus_per_task=CPUS,
         slurm_partition=CPU_PARTITION,
         slurm_account=slurm_account(),
+    params:
+        code=code_hash("textures.py"),
     script:
         "../scripts/textures.py"

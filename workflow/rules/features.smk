@@ -20,6 +20,7 @@ rule features:
         slurm_partition=GPU_PARTITION,
         slurm_account=slurm_account(),
     params:
+        code=code_hash("features.py"),
         weights_dir=config["weights_dir"],
         batch_size=config["features"]["batch_size"],
         device=config["features"]["device"],

@@ -123,10 +123,8 @@ def _train_mem(wildcards, input):
 
 
 def _train_seconds(wildcards):
-    seeds = len(SEEDS) if config["train"]["multi_seed"] else 1
-    return (
-        seeds
-        * config["train"]["steps"]
+    return (  # one seed per job
+        config["train"]["steps"]
         * _S_PER_TRAIN_STEP.get(wildcards.pooling, 1.5 / 4.3)
     )
 
@@ -140,7 +138,7 @@ def _eval_mem(wildcards, input):
 def _eval_seconds(wildcards):
     e = config["evaluate"]
     return (
-        len(SEEDS) * len(DOMAINS) * e["n_rollouts"] * e["max_steps"] * _S_PER_ENV_STEP
+        len(DOMAINS) * e["n_rollouts"] * e["max_steps"] * _S_PER_ENV_STEP  # one seed per job
     )
 
 
@@ -150,7 +148,7 @@ def _metrics_mem(wildcards, input):
 
 def _metrics_seconds(wildcards):
     frames = (1 + len(DOMAINS)) * config["analysis"]["frames_per_domain"]
-    return len(SEEDS) * frames * 2 * _S_PER_FEATURE_FRAME
+    return frames * 2 * _S_PER_FEATURE_FRAME  # one seed per job
 
 
 DEMOS_MEM_MB = mem_mb(_demos_mem)
