@@ -91,7 +91,9 @@ def pooling_code_hash(script):
 
     def _hash(wildcards):
         key = (script, get_pooling(wildcards.pooling).__module__)
-        if key not in _POOLING_HASHES:  # once per (script, pooling): the code does not change mid-run
+        if (
+            key not in _POOLING_HASHES
+        ):  # once per (script, pooling): the code does not change mid-run
             _POOLING_HASHES[key] = _code_hash(_script(script), pooling_module=key[1])
         return _POOLING_HASHES[key]
 

@@ -124,8 +124,7 @@ def _train_mem(wildcards, input):
 
 def _train_seconds(wildcards):
     return (  # one seed per job
-        config["train"]["steps"]
-        * _S_PER_TRAIN_STEP.get(wildcards.pooling, 1.5 / 4.3)
+        config["train"]["steps"] * _S_PER_TRAIN_STEP.get(wildcards.pooling, 1.5 / 4.3)
     )
 
 
@@ -138,7 +137,10 @@ def _eval_mem(wildcards, input):
 def _eval_seconds(wildcards):
     e = config["evaluate"]
     return (
-        len(DOMAINS) * e["n_rollouts"] * e["max_steps"] * _S_PER_ENV_STEP  # one seed per job
+        len(DOMAINS)
+        * e["n_rollouts"]
+        * e["max_steps"]
+        * _S_PER_ENV_STEP  # one seed per job
     )
 
 
