@@ -14,7 +14,7 @@ STAGES = {"afa.demos", "afa.features", "afa.train", "afa.evaluate", "afa.frames"
           "afa.lerobot.export", "afa.lerobot.importer", "afa.lerobot.offline", "afa.deploy"}  # fmt: skip
 SAME_RULE = {("afa.analysis_figures", "afa.correlations")}  # rule analysis_report: its table and its figures
 PARTS = {"afa.envs", "afa.policy", "afa.seeds", "afa.rollouts", "afa.sam2_masks", "afa.attention", "afa.lerobot.source"}
-FOUNDATIONS = {"afa.io", "afa.config", "afa.pvr", "afa.pooling", "afa.stats", "afa.utils"}
+FOUNDATIONS = {"afa.io", "afa.config", "afa.codehash", "afa.pvr", "afa.pooling", "afa.stats", "afa.utils"}
 
 
 def _module(path: Path) -> str:

@@ -106,7 +106,7 @@ def test_offline_table_figure_and_attention(trained, tmp_path):
     plot_attention_real(policies["afa"][:1], splits, tmp_path / "fig_attention_real.pdf", frames_per_split=2)
     for name in ("fig.pdf", "fig_attention_real.pdf"):
         assert (tmp_path / name).read_bytes()[:4] == b"%PDF"
-    with pytest.raises(ValueError, match="draws AFA's query"):
+    with pytest.raises(ValueError, match="draws a learned query"):
         plot_attention_real(policies["global"][:1], splits, tmp_path / "x.pdf")
 
 
