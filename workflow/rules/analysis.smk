@@ -106,7 +106,9 @@ rule attention_metrics:
         mem_mb=METRICS_MEM_MB,
         runtime=METRICS_RUNTIME,
         cpus_per_task=CPUS,
-        slurm_partition=CPU_PARTITION,
+        # no GPU asked (the metrics read cached features), but the GPU partition: the SLURM profile groups
+        # these jobs with the evaluations (group assess), and a group's jobs must share one partition
+        slurm_partition=GPU_PARTITION,
         slurm_account=slurm_account(),
     params:
         code=pooling_code_hash("attention_metrics.py"),
