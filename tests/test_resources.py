@@ -44,7 +44,12 @@ def test_every_cluster_request_is_capped_to_the_node():
     }
     for rule, r in cluster_jobs:
         assert int(r["mem_mb"]) <= 1500 and int(r["runtime"]) <= 7 and int(r["cpus_per_task"]) <= 1, (rule, r)
-        assert r["slurm_partition"] == ("gpu" if "gpu" in r else "cpu"), (rule, r)
+        # a GPU job is on the GPU partition; the attention metrics ask for no GPU but share the `assess`
+        # group (and so its partition) with the evaluations; every other job is on the CPU partition
+        on_gpu_partition = "gpu" in r or rule == "attention_metrics"
+        assert r["slurm_partition"] == ("gpu" if on_gpu_partition else "cpu"), (rule, r)
+        if rule == "attention_metrics":
+            assert "gpu" not in r, (rule, r)
 
 
 def test_requests_follow_the_config(tmp_path):
