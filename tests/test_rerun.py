@@ -15,23 +15,11 @@ import sys
 from pathlib import Path
 
 import pytest
+from dry_run import job_counts
 
 ROOT = Path(__file__).resolve().parents[1]
 COPIED = ["Snakefile", "config.yaml", "afa", "workflow", "config", "resources", "profiles"]
 TINY = ["--configfile", "tests/config/tiny.yaml"]
-
-
-def job_counts(stdout: str) -> dict[str, int]:
-    """The "Job stats" table of a dry run: rule -> number of jobs (with "total")."""
-    lines = stdout.splitlines()
-    start = next(i for i, line in enumerate(lines) if line.startswith("Job stats"))
-    counts = {}
-    for line in lines[start + 3 :]:
-        parts = line.split()
-        if len(parts) != 2 or not parts[1].isdigit():
-            break
-        counts[parts[0]] = int(parts[1])
-    return counts
 
 
 class Repo:

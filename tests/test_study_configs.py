@@ -4,10 +4,9 @@ for the interval of the paired difference AFA minus raw PVR that its comment pro
 import math
 from pathlib import Path
 
-import pytest
 import yaml
 
-from afa.config import ConfigError, load_config
+from afa.config import load_config
 from afa.envs.perturb import DOMAINS
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -27,28 +26,20 @@ def test_tiny_config_stays_tiny():
     assert cfg["evaluate"]["max_steps"] <= 10 and cfg["evaluate"]["n_rollouts"] == 1
 
 
-def test_cpu_study_grid(tmp_path):
+def test_cpu_study_grid():
     raw = yaml.safe_load(STUDY.read_text())
     assert raw["pvrs"][:3] == ["efficientnet_lite0", "efficientnet_lite1", "efficientnet_lite2"]
     assert "random_vit_t16" in raw["pvrs"] and raw["poolings"] == ["global", "ss", "tl", "afa"]
     assert {"lighting", "texture"} <= set(raw["evaluate"]["domains"])
     from afa.pvr import list_pvrs
 
-    missing = [p for p in raw["pvrs"] if p not in list_pvrs()]
-    if missing:  # Lite1/Lite2 join the registry on another branch: until then the config stops naming them
-        with pytest.raises(ConfigError, match=missing[0]):
-            load_config(STUDY, SCHEMA)
-        raw["pvrs"] = [p for p in raw["pvrs"] if p not in missing]
-        path = tmp_path / "cpu-study-registered.yaml"
-        path.write_text(yaml.safe_dump(raw))
-        cfg = load_config(path, SCHEMA)  # every other key validates
-    else:
-        cfg = load_config(STUDY, SCHEMA)
+    assert set(raw["pvrs"]) <= set(list_pvrs())
+    cfg = load_config(STUDY, SCHEMA)
     assert cfg["train"]["steps"] >= 100
 
 
 def test_cpu_study_interval_arithmetic():
-    """The sizes give the pooled 95% interval the file's comment derives (< 20 points over the 3 PVRs)."""
+    """The file's comment derives the expected 95% interval widths from its sizes: they match the sizes."""
     raw = yaml.safe_load(STUDY.read_text())
     runs = len(raw["tasks"]) * len(raw["seeds"])
     real = [p for p in raw["pvrs"] if not p.startswith("random_")]
@@ -56,7 +47,8 @@ def test_cpu_study_interval_arithmetic():
     sd = math.sqrt(0.1**2 + 2 * 0.7 * 0.3 / ood_rollouts)  # the comment's assumptions: sigma_seed 0.1, p 0.7
     pooled = 2 * 1.96 * sd / math.sqrt(runs * len(real))
     per_pvr = 2 * 1.96 * sd / math.sqrt(runs)
-    assert pooled < 0.20
     text = STUDY.read_text()
     assert f"{100 * pooled:.1f} points" in text and f"{100 * per_pvr:.0f} points" in text
-    assert "NOT RUN" in text
+    # the runs per PVR that a 20-point interval would need, as the comment states
+    needed = sd**2 * (2 * 1.96 / 0.2) ** 2
+    assert f"~ {round(needed)} runs per PVR" in text

@@ -9,6 +9,7 @@ import sys
 from pathlib import Path
 
 import pytest
+from dry_run import job_counts
 
 ROOT = Path(__file__).resolve().parents[1]
 SNAKEMAKE = [sys.executable, "-m", "snakemake"]
@@ -24,19 +25,6 @@ def _snakemake(*args: str, cwd: Path = ROOT, timeout: int = 120) -> subprocess.C
         text=True,
         timeout=timeout,
     )
-
-
-def job_counts(stdout: str) -> dict[str, int]:
-    """The "Job stats" table of a dry run: rule -> number of jobs."""
-    lines = stdout.splitlines()
-    start = next(i for i, line in enumerate(lines) if line.startswith("Job stats"))
-    counts = {}
-    for line in lines[start + 3 :]:
-        parts = line.split()
-        if len(parts) != 2 or not parts[1].isdigit():
-            break
-        counts[parts[0]] = int(parts[1])
-    return counts
 
 
 def test_dry_run_default_config():

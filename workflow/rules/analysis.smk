@@ -105,6 +105,7 @@ rule attention_metrics:
     resources:
         mem_mb=METRICS_MEM_MB,
         runtime=METRICS_RUNTIME,
+        group_slot=1,
         cpus_per_task=CPUS,
         # no GPU asked (the metrics read cached features), but the GPU partition: the SLURM profile groups
         # these jobs with the evaluations (group assess), and a group's jobs must share one partition

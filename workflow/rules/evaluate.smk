@@ -27,6 +27,7 @@ rule evaluate:
         mem_mb=EVAL_MEM_MB,
         runtime=EVAL_RUNTIME,
         gpu=1,
+        group_slot=1,
         cpus_per_task=CPUS,
         slurm_partition=GPU_PARTITION,
         slurm_account=slurm_account(),

@@ -105,12 +105,14 @@ rule real_train:
         runtime=240,
         gpu=1,
     params:
-        code=pooling_code_hash("real_train.py"),
+        code=pooling_code_hash("train.py"),
         seeds=SEEDS,
         train=config["train"],
         pooling_params=pooling_params,
+        action_norm="minmax",
+        stacked="on_cuda",
     script:
-        "../scripts/real_train.py"
+        "../scripts/train.py"
 
 
 rule real_offline:

@@ -29,5 +29,7 @@ rule train:
         seeds=lambda wc: [int(wc.seed)],
         train=train_params,
         pooling_params=pooling_params,
+        action_norm="none",
+        stacked="never",
     script:
         "../scripts/train.py"

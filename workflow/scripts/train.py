@@ -1,15 +1,25 @@
-"""Rule train: behaviour cloning of one seed's policy of a (PVR, pooling, task)."""
+"""Rules train and real_train: behaviour cloning of a (PVR, pooling, task or real dataset)'s policies.
+
+The rule's params say how: `action_norm` ("none" for the simulator's [-1, 1] actions, "minmax" for a real
+robot's joint targets, so that the tanh learns the training range) and `stacked` ("never": one seed per job,
+a seed's policy must not depend on which seeds are configured; "on_cuda": the seeds of a real dataset
+stacked in one vmapped model when the device is a GPU).
+"""
 
 from pathlib import Path
 
 from afa.config import TrainConfig
-from afa.utils import set_threads, setup_logging
+from afa.utils import resolve_device, set_threads, setup_logging
 
 setup_logging(snakemake.log[0])
 set_threads(snakemake.threads)
 from afa.train import train_policies  # noqa: E402
 
 cfg = TrainConfig(**snakemake.params.train)
+stacked = {
+    "never": False,
+    "on_cuda": cfg.multi_seed and resolve_device(cfg.device).startswith("cuda"),
+}[snakemake.params.stacked]
 train_policies(
     snakemake.input.features,
     snakemake.input.demos,
@@ -20,5 +30,6 @@ train_policies(
     pooling_params=snakemake.params.pooling_params,
     val_features_path=snakemake.input.get("val_features"),
     val_demos_path=snakemake.input.get("val_demos"),
-    stacked=False,  # one seed per job (a seed's policy must not depend on which seeds are configured)
+    stacked=stacked,
+    action_norm=snakemake.params.action_norm,
 )

@@ -24,9 +24,14 @@ printshellcmds: true
 show-failed-logs: true
 rerun-incomplete: true
 rerun-triggers: [mtime, params, input, code]
-# The grid's many short jobs: the evaluations and attention metrics of every (PVR, pooling, task) form
-# the group `assess`, and eight of them share one allocation, run one after another on its one GPU (the
-# `gpu` resource is local to a group job, and one GPU is the most a group job asks for).
+# The grid's many short jobs: the evaluations and attention metrics of every (PVR, pooling, task, seed)
+# form the group `assess`, and eight of them share one allocation, run one after another. Snakemake sizes a
+# group job by summing the requests of the jobs it may run side by side and capping them by the `resources`
+# below: every grouped job asks one `group_slot` (and the evaluations one `gpu`), so a group job asks for
+# the CPUs and memory of its largest member, one GPU, and the sum of its members' minutes. Without the
+# slot, the metrics (no GPU) would all run beside one evaluation and the group would ask for their summed
+# CPUs and memory, more than one node has (sbatch refuses it). Both resources are local: they limit what
+# runs at once inside one group job, never how many jobs the cluster runs.
 groups:
   evaluate: assess
   attention_metrics: assess
@@ -34,5 +39,7 @@ group-components:
   assess: 8
 set-resource-scopes:
   gpu: local
+  group_slot: local
 resources:
   gpu: 1
+  group_slot: 1
