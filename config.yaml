@@ -36,15 +36,11 @@ train:
   multi_seed: true
 evaluate:
   # The paper's domains (id, lighting, texture) plus distractors and camera, 2 rollouts per domain and seed
-  # (3 before the new domains). Measured on the 2-core machine (shared), EfficientNet-Lite0 + AFA, 3 envs,
-  # 3 rollouts x 40 steps per domain, 1 torch thread, ms per env-step with reset and scene: id 66,
-  # lighting 99, texture 85, distractors 93, camera 75, combined 141. Evaluation cost in those units:
-  # before 3 x (66 + 99 + 85) = 750; now 2 x (750/3 + 93 + 75) = 836 (1.11x); all six domains at 2
-  # rollouts would be 1118 (1.49x). Evaluation was ~9.6 min of the 18 min 19 s default run (8 jobs of
-  # <= 2 seeds x 9 rollouts x 120 steps at ~15 env-steps/s on 2 cores), so this run is estimated at
-  # ~19.5 min (all six domains: ~23 min, over the 20-minute budget). `combined` (lighting + texture +
-  # distractors together, the dearest domain) is therefore left to config/cpu-study.yaml. Not re-run end
-  # to end after the change: an estimate from the per-domain costs above.
+  # (3 before the new domains). Measured: the whole run took 16 min 8 s on the 2-core machine (README,
+  # "Results"), evaluation 783 of its 1,755 job-seconds. Per env-step (EfficientNet-Lite0 + AFA, 1 torch
+  # thread, with reset and scene, ms): id 66, lighting 99, texture 85, distractors 93, camera 75, combined
+  # 141. `combined` (lighting + texture + distractors together, the dearest domain) would add ~34% to the
+  # evaluation (~2.2 min: ~18.3 min in all), too close to the 20-minute budget; add it to the list to run it.
   domains: [id, lighting, texture, distractors, camera]
   n_rollouts: 2
   max_steps: 120

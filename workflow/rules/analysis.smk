@@ -52,12 +52,13 @@ rule frame_features:
         slurm_partition=GPU_PARTITION,
         slurm_account=slurm_account(),
     params:
-        code=code_hash("frame_features.py"),
+        code=code_hash("features.py"),
         weights_dir=config["weights_dir"],
         batch_size=config["features"]["batch_size"],
         device=config["features"]["device"],
+        source_rule="analysis_frames",
     script:
-        "../scripts/frame_features.py"
+        "../scripts/features.py"
 
 
 rule masks:

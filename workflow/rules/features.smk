@@ -24,6 +24,7 @@ rule features:
         weights_dir=config["weights_dir"],
         batch_size=config["features"]["batch_size"],
         device=config["features"]["device"],
+        source_rule="demos",
     script:
         "../scripts/features.py"
 
