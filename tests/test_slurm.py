@@ -162,11 +162,6 @@ def _same_outputs(a: Path, b: Path) -> None:
         assert (a / curve).read_bytes() == (b / curve).read_bytes(), curve
 
 
-@pytest.mark.skipif(
-    os.environ.get("AFA_SLURM_E2E") != "1",
-    reason="the tiny run through SLURM with one job per seed fails a job after the scancel retry (open, "
-    "issue 11); set AFA_SLURM_E2E=1 to run it",
-)
 def test_tiny_run_through_the_slurm_profile_equals_the_local_run(cluster, local_run, tmp_path):
     """The whole tiny DAG through the profile; one training job is scancelled while it runs and the
     profile's retry reruns it; the outputs equal the local run's, and the grouping gives the expected
