@@ -23,7 +23,7 @@ from afa.io.common import atomic_path, parse_bool, require_file
 from afa.io.metrics import METRICS
 
 __all__ = ["CORRELATION_COLUMNS", "GROUPS", "GROUP_LABELS", "GROUP_COLORS", "SCOPES", "SCOPE_LABELS",
-           "pvr_has_attention", "correlation_points", "correlations"]
+           "pvr_has_attention", "correlation_points", "correlations", "critical_rho"]
 
 CORRELATION_COLUMNS: tuple[str, ...] = (
     "scope", "group", "metric", "metric_domain", "success_domain", "method", "n", "rho", "lo", "hi", "p", "pvrs", "note",
@@ -98,6 +98,19 @@ def correlation_points(
     return pts.sort_values(["pooling", "pvr"]).reset_index(drop=True)
 
 
+def critical_rho(n: int, alpha: float = 0.05) -> float:
+    """The smallest |rho| whose two-sided t-test p-value (scipy's, for Pearson and Spearman) is below alpha
+    with n points: what a correlation over n PVRs must reach before it says anything."""
+    from scipy import stats
+
+    t = float(stats.t.ppf(1 - alpha / 2, n - 2))
+    return t / math.sqrt(n - 2 + t * t)
+
+
+# below this many points the table says how much a correlation would have to be to mean anything
+FEW_POINTS = 10
+
+
 def correlations(
     metric_csvs: Sequence[str | os.PathLike],
     success_table_csv: str | os.PathLike,
@@ -153,6 +166,9 @@ def correlations(
                     else:
                         r = correlation(ok[metric].to_numpy(float), ok["success"].to_numpy(float), method, bootstrap_reps, seed)
                         row |= {k: float(r[k]) for k in ("rho", "lo", "hi", "p")}
+                        if len(ok) < FEW_POINTS:
+                            row["note"] = (f"only {len(ok)} points: p < 0.05 needs |rho| > "
+                                           f"{critical_rho(len(ok)):.3f}")  # fmt: skip
                         if not math.isfinite(row["rho"]):
                             row |= {"lo": math.nan, "hi": math.nan,
                                     "note": "constant metric or success: correlation undefined"}  # fmt: skip

@@ -303,6 +303,39 @@ def test_correlations_match_scipy(corr_inputs):
     np.testing.assert_array_equal(again["lo"].to_numpy(), df["lo"].to_numpy())
 
 
+def test_critical_rho_matches_the_tables_and_scipy():
+    """The |rho| a correlation over n points needs for p < 0.05 (two-sided): the textbook table of Pearson's
+    critical values (df = n - 2: 0.997, 0.950, 0.878, 0.632), and scipy's own p-value on either side of it."""
+    from afa.correlations import critical_rho
+
+    for n, table in ((3, 0.997), (4, 0.950), (5, 0.878), (10, 0.632)):
+        assert critical_rho(n) == pytest.approx(table, abs=6e-4)
+    rng = np.random.default_rng(0)
+    for n in (3, 5, 8):
+        x = rng.normal(size=n)
+        e = rng.normal(size=n)
+        e = e - x * (e @ x) / (x @ x)  # orthogonal noise: rho is set exactly by the mix below
+        e, xc = e - e.mean(), x - x.mean()
+        e = e - xc * (e @ xc) / (xc @ xc)
+        for rho, below in ((critical_rho(n) + 1e-3, True), (critical_rho(n) - 1e-3, False)):
+            y = rho * xc / np.linalg.norm(xc) + np.sqrt(1 - rho**2) * e / np.linalg.norm(e)
+            r = sps.pearsonr(x, y)
+            assert r.statistic == pytest.approx(rho, abs=1e-9)
+            assert (r.pvalue < 0.05) == below
+
+
+def test_few_points_are_labelled_with_the_rho_they_would_need(corr_inputs):
+    d, _, _ = corr_inputs
+    df = correlations([d / "metrics.csv"], d / "success.csv", d / "c.csv", d / "c.md", bootstrap_reps=50, seed=0,
+                      metric_domains=("demo",), has_attention=CORR_VITS)
+    defined = df[np.isfinite(df["rho"].astype(float))]
+    assert (defined["n"] < 10).any() and (defined["n"] >= 10).any()
+    for r in defined.itertuples():
+        note = r.note if isinstance(r.note, str) else ""
+        assert (f"only {r.n} points: p < 0.05 needs |rho| >" in note) == (r.n < 10), (r.n, note)
+    assert "only 4 points: p < 0.05 needs |rho| > 0.950" in (d / "c.md").read_text()
+
+
 def test_headline_correlations_exclude_the_cnns(corr_inputs):
     d, _, _ = corr_inputs
     df = correlations([d / "metrics.csv"], d / "success.csv", d / "c.csv", d / "c.md", bootstrap_reps=100,
