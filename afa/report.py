@@ -30,7 +30,7 @@ from typing import Any
 import numpy as np
 
 from afa import stats
-from afa.io import atomic_path, display_label, parse_bool
+from afa.io import atomic_path, display_label
 from afa.io.rollouts import load_rollouts
 from afa.utils import stable_hash
 
@@ -40,13 +40,12 @@ __all__ = [
     "PAIRED_COLUMNS",
     "AVERAGE_COLUMNS",
     "agg_domains",
-    "paired_bootstrap",
     "pooling_label",
+    "pooling_order",
     "TABLE_COLUMNS",
     "PER_TASK_COLUMNS",
     "aggregate",
     "load_rollouts",
-    "plot_results",
     "write_pvr_table",
     "pvr_label",
 ]
@@ -108,7 +107,7 @@ def pooling_label(name: str) -> str:
     return get_pooling(name).label
 
 
-def _pooling_order(values: Sequence[str]) -> list[str]:
+def pooling_order(values: Sequence[str]) -> list[str]:
     """The poolings present, in the paper's order (each pooling's ``paper_order``)."""
     from afa.pooling import get_pooling
 
@@ -127,53 +126,6 @@ def agg_domains(present: Sequence[str]) -> dict[str, tuple[str, ...]]:
     if ood_all and set(ood_all) != set(AGG_DOMAINS["ood"]):
         out[ALL_OOD] = tuple(sorted(ood_all))
     return out
-
-
-def paired_bootstrap(
-    treated: Sequence[np.ndarray], baseline: Sequence[np.ndarray], reps: int = 2000, seed: int = 0,
-    alpha: float = 0.05,
-) -> dict[str, float]:  # fmt: skip
-    """Mean success of two policies, their paired difference and ratio, with stratified-bootstrap intervals.
-
-    Each block is one PVR's (seeds x tasks) success matrix of the treated and the baseline pooling, the
-    same (seed, task) in the same cell. The statistic of a side is the mean over blocks of each block's
-    mean (every PVR weighs the same). Each replicate resamples the seeds of each (block, task) with
-    replacement and applies the **same** draw to both sides, which keeps the pairing.
-
-    Returns:
-        ``dict(treated, baseline, diff, ci_low, ci_high, ratio, ratio_low, ratio_high, base_low,
-        base_high, treated_low, treated_high)``; the ratio is NaN where the baseline's mean is 0 (replicates
-        with a zero baseline are left out of its interval).
-    """
-    if len(treated) != len(baseline) or not treated:
-        raise ValueError("paired_bootstrap needs one baseline matrix per treated matrix, at least one")
-    rng = np.random.default_rng(seed)
-    t_reps = np.zeros(reps)
-    b_reps = np.zeros(reps)
-    t_hat = b_hat = 0.0
-    for a, b in zip(treated, baseline):
-        a, b = stats.as_score_matrix(a), stats.as_score_matrix(b)
-        if a.shape != b.shape:
-            raise ValueError(f"paired matrices differ in shape: {a.shape} vs {b.shape}")
-        n_runs, n_tasks = a.shape
-        idx = rng.integers(0, n_runs, size=(reps, n_runs, n_tasks))  # (rep, slot, task): the same for both
-        cols = np.arange(n_tasks)[None, None, :]
-        t_reps += a[idx, cols].mean(axis=(1, 2))
-        b_reps += b[idx, cols].mean(axis=(1, 2))
-        t_hat += a.mean()
-        b_hat += b.mean()
-    k = len(treated)
-    t_reps, b_reps, t_hat, b_hat = t_reps / k, b_reps / k, t_hat / k, b_hat / k
-    q = [100 * alpha / 2, 100 * (1 - alpha / 2)]
-    d_lo, d_hi = np.percentile(t_reps - b_reps, q)
-    ok = b_reps > 0
-    r_lo, r_hi = np.percentile(t_reps[ok] / b_reps[ok], q) if ok.any() else (np.nan, np.nan)
-    t_lo, t_hi = np.percentile(t_reps, q)
-    b_lo, b_hi = np.percentile(b_reps, q)
-    return dict(treated=float(t_hat), baseline=float(b_hat), diff=float(t_hat - b_hat), ci_low=float(d_lo),
-                ci_high=float(d_hi), ratio=float(t_hat / b_hat) if b_hat > 0 else float("nan"),
-                ratio_low=float(r_lo), ratio_high=float(r_hi), treated_low=float(t_lo), treated_high=float(t_hi),
-                base_low=float(b_lo), base_high=float(b_hi))  # fmt: skip
 
 
 def _run_success(df: Any, domains: tuple[str, ...]) -> Any:
@@ -238,7 +190,7 @@ def aggregate(
 
     df = load_rollouts(rollout_csvs)
     pvrs = list(dict.fromkeys(df["pvr"]))
-    poolings = _pooling_order(df["pooling"])
+    poolings = pooling_order(df["pooling"])
     random_init = df.groupby("pvr")["random_init"].first().to_dict()
     labels = {p: pvr_label(p) for p in pvrs}
 
@@ -309,7 +261,7 @@ def _paired_rows(mats: dict[tuple[str, str], np.ndarray], pvrs: Sequence[str], r
         groups.append((MEAN_PVRS, [p for p in both if p in real]))
     out = []
     for name, members in groups:
-        r = paired_bootstrap([mats[(p, TREATMENT)] for p in members], [mats[(p, BASELINE)] for p in members],
+        r = stats.paired_bootstrap([mats[(p, TREATMENT)] for p in members], [mats[(p, BASELINE)] for p in members],
                              reps=reps, seed=stable_hash("paired", seed, name, domain))  # fmt: skip
         m0 = mats[(members[0], TREATMENT)]
         out.append(dict(pvr=name, label=labels[name] if name in labels else "Mean over pre-trained PVRs",
@@ -329,7 +281,7 @@ def _average_rows(mats: dict[tuple[str, str], np.ndarray], poolings: Sequence[st
         if not members:
             continue
         ms = [mats[(p, pooling)] for p in members]
-        r = paired_bootstrap(ms, ms, reps=reps, seed=stable_hash("average", seed, pooling, domain))
+        r = stats.paired_bootstrap(ms, ms, reps=reps, seed=stable_hash("average", seed, pooling, domain))
         out.append(dict(pooling=pooling, label=pooling_label(pooling), domain=domain, n_pvrs=len(members),
                         pvrs=" ".join(members), mean=r["treated"], ci_low=r["treated_low"], ci_high=r["treated_high"],
                         n_runs=ms[0].shape[0], n_tasks=ms[0].shape[1]))  # fmt: skip
@@ -432,96 +384,6 @@ def _per_task_markdown(per_task: Any) -> str:
             )
         out.append(f"\n## {DOMAIN_LABELS[domain]} (mean over seeds)\n\n" + _md_table(["PVR", "Policy", *tasks], body))
     return "".join(out)
-
-
-# --------------------------------------------------------------------------------------------------
-# Fig. 4
-# --------------------------------------------------------------------------------------------------
-#: Okabe-Ito colours (colour-blind safe): in-domain dark blue, out-of-domain orange.
-_DOMAIN_COLOURS = {"id": "#0072B2", "ood": "#E69F00", "lighting": "#CC79A7", "texture": "#009E73",
-                   ALL_OOD: "#D55E00", "distractors": "#56B4E9", "camera": "#F0E442", "combined": "#000000"}  # fmt: skip
-
-
-def plot_results(table_csv: str | os.PathLike, out_pdf: str | os.PathLike,
-                 domains: Sequence[str] = ("id", "ood", ALL_OOD),
-                 ncols: int | None = None) -> None:  # fmt: skip
-    """The paper's Fig. 4: per PVR, ID and OOD success (IQM, 95% CI) of its four policies.
-
-    One panel per PVR (in the table's order), grouped bars per policy (PVR, PVR+TL, PVR+SS, PVR+AFA), one
-    bar per domain with its interval as a whisker and the IQM printed above it. Random-init controls
-    carry "(random init)" in their panel title and hatched bars. Written as a vector PDF.
-    """
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-    import pandas as pd
-    from matplotlib.patches import Patch
-
-    table = pd.read_csv(table_csv)
-    missing = [c for c in TABLE_COLUMNS if c not in table.columns]
-    if missing:
-        raise ValueError(f"{table_csv}: missing columns {missing}; it is made by rule report (afa.report.aggregate)")
-    table["random_init"] = table["random_init"].map(parse_bool).astype(bool)
-    domains = [d for d in domains if d in set(table["domain"])]
-    if not domains:
-        raise ValueError(f"{table_csv} has none of the domains to plot")
-    pvrs = list(dict.fromkeys(table["pvr"]))
-    poolings = _pooling_order(table["pooling"])
-
-    n = len(pvrs)
-    ncols = ncols or min(n, 4)
-    nrows = -(-n // ncols)
-    panel_w = 0.75 + 0.62 * len(poolings) * len(domains) / 2
-    with plt.rc_context({"font.size": 8, "axes.titlesize": 9, "pdf.fonttype": 42, "ps.fonttype": 42,
-                         "axes.spines.top": False, "axes.spines.right": False, "hatch.linewidth": 0.6}):  # fmt: skip
-        fig, axes = plt.subplots(nrows, ncols, figsize=(panel_w * ncols, 2.35 * nrows + 0.55), sharey=True,
-                                 squeeze=False)  # fmt: skip
-        width = 0.8 / len(domains)
-        x = np.arange(len(poolings))
-        for k, pvr in enumerate(pvrs):
-            ax = axes[k // ncols, k % ncols]
-            sub = table[table["pvr"] == pvr]
-            rand = bool(sub["random_init"].iloc[0])
-            for j, domain in enumerate(domains):
-                d = sub[sub["domain"] == domain].set_index("pooling").reindex(poolings)
-                y = 100 * d["iqm"].to_numpy(dtype=float)
-                lo = 100 * d["ci_low"].to_numpy(dtype=float)
-                hi = 100 * d["ci_high"].to_numpy(dtype=float)
-                xs = x + (j - (len(domains) - 1) / 2) * width
-                ax.bar(xs, y, width * 0.92, color=_DOMAIN_COLOURS.get(domain, f"C{j}"),
-                       edgecolor="white" if rand else "none", hatch="////" if rand else None, linewidth=0)  # fmt: skip
-                ax.errorbar(xs, y, yerr=[y - lo, hi - y], fmt="none", ecolor="black", elinewidth=0.8, capsize=1.8)
-                for xi, yi, hi_i in zip(xs, y, hi):
-                    if np.isfinite(yi):
-                        ax.text(xi, min(hi_i, 100) + 1.5, f"{yi:.0f}", ha="center", va="bottom", fontsize=6)
-            title = display_label(str(sub["label"].iloc[0]), rand)
-            ax.set_title(title, color="0.35" if rand else "black", fontstyle="italic" if rand else "normal")
-            ax.set_xticks(x, [pooling_label(p) for p in poolings], rotation=0)
-            ax.tick_params(axis="x", length=0, labelsize=7)
-            ax.set_ylim(0, 109)
-            ax.set_yticks([0, 25, 50, 75, 100])
-            ax.grid(axis="y", color="0.9", linewidth=0.6)
-            ax.set_axisbelow(True)
-            if k % ncols == 0:
-                ax.set_ylabel("Success rate (%)")
-        for k in range(n, nrows * ncols):
-            axes[k // ncols, k % ncols].set_axis_off()
-        handles = [Patch(color=_DOMAIN_COLOURS.get(d, f"C{j}"), label=DOMAIN_LABELS.get(d, d)) for j, d in enumerate(domains)]
-        if table["random_init"].any():
-            handles.append(Patch(facecolor="0.6", edgecolor="white", hatch="////", label="random-init control"))
-        n_runs = int(table["n_runs"].max())
-        n_tasks = int(table["n_tasks"].max())
-        fig.legend(handles=handles, loc="upper center", ncol=len(handles), frameon=False, bbox_to_anchor=(0.5, 1.0))
-        fig.text(0.5, 0.005,
-                 f"IQM over {n_runs} seeds x {n_tasks} task{'s' if n_tasks != 1 else ''}; whiskers: 95% "
-                 "stratified-bootstrap CI. OOD: randomised lighting and table textures"
-                 + ("; All OOD: every non-ID family evaluated." if ALL_OOD in domains else "."),
-                 ha="center", va="bottom", fontsize=6.5, color="0.3")  # fmt: skip
-        fig.tight_layout(rect=(0, 0.04, 1, 0.93))
-        with atomic_path(out_pdf) as tmp:
-            fig.savefig(tmp)
-        plt.close(fig)
 
 
 # --------------------------------------------------------------------------------------------------

@@ -1,4 +1,4 @@
-"""Aggregate statistics for the study: IQM, stratified-bootstrap intervals, correlations.
+"""Aggregate statistics for the study: IQM, stratified-bootstrap intervals, paired differences, correlations.
 
 Conventions follow rliable (Agarwal et al., 2021): a score matrix is (runs x tasks), the IQM is the
 25%-trimmed mean over all of its entries, and the stratified bootstrap resamples runs with replacement
@@ -9,12 +9,12 @@ state whatever ``random_state`` says, every function here owns a ``np.random.Gen
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 
 import numpy as np
 from scipy import stats as sps
 
-__all__ = ["iqm", "mean_score", "stratified_bootstrap_ci", "correlation", "as_score_matrix"]
+__all__ = ["iqm", "mean_score", "stratified_bootstrap_ci", "paired_bootstrap", "correlation", "as_score_matrix"]
 
 Stat = Callable[[np.ndarray], float]
 
@@ -106,6 +106,53 @@ def stratified_bootstrap_ci(
         values[start : start + b] = _batched_stat(stat, arr[idx, cols])
     lo, hi = np.percentile(values, [100 * alpha / 2, 100 * (1 - alpha / 2)])
     return float(lo), float(hi)
+
+
+def paired_bootstrap(
+    treated: Sequence[np.ndarray], baseline: Sequence[np.ndarray], reps: int = 2000, seed: int = 0,
+    alpha: float = 0.05,
+) -> dict[str, float]:  # fmt: skip
+    """Mean success of two policies, their paired difference and ratio, with stratified-bootstrap intervals.
+
+    Each block is one PVR's (seeds x tasks) success matrix of the treated and the baseline pooling, the
+    same (seed, task) in the same cell. The statistic of a side is the mean over blocks of each block's
+    mean (every PVR weighs the same). Each replicate resamples the seeds of each (block, task) with
+    replacement and applies the **same** draw to both sides, which keeps the pairing.
+
+    Returns:
+        ``dict(treated, baseline, diff, ci_low, ci_high, ratio, ratio_low, ratio_high, base_low,
+        base_high, treated_low, treated_high)``; the ratio is NaN where the baseline's mean is 0 (replicates
+        with a zero baseline are left out of its interval).
+    """
+    if len(treated) != len(baseline) or not treated:
+        raise ValueError("paired_bootstrap needs one baseline matrix per treated matrix, at least one")
+    rng = np.random.default_rng(seed)
+    t_reps = np.zeros(reps)
+    b_reps = np.zeros(reps)
+    t_hat = b_hat = 0.0
+    for a, b in zip(treated, baseline):
+        a, b = as_score_matrix(a), as_score_matrix(b)
+        if a.shape != b.shape:
+            raise ValueError(f"paired matrices differ in shape: {a.shape} vs {b.shape}")
+        n_runs, n_tasks = a.shape
+        idx = rng.integers(0, n_runs, size=(reps, n_runs, n_tasks))  # (rep, slot, task): the same for both
+        cols = np.arange(n_tasks)[None, None, :]
+        t_reps += a[idx, cols].mean(axis=(1, 2))
+        b_reps += b[idx, cols].mean(axis=(1, 2))
+        t_hat += a.mean()
+        b_hat += b.mean()
+    k = len(treated)
+    t_reps, b_reps, t_hat, b_hat = t_reps / k, b_reps / k, t_hat / k, b_hat / k
+    q = [100 * alpha / 2, 100 * (1 - alpha / 2)]
+    d_lo, d_hi = np.percentile(t_reps - b_reps, q)
+    ok = b_reps > 0
+    r_lo, r_hi = np.percentile(t_reps[ok] / b_reps[ok], q) if ok.any() else (np.nan, np.nan)
+    t_lo, t_hi = np.percentile(t_reps, q)
+    b_lo, b_hi = np.percentile(b_reps, q)
+    return dict(treated=float(t_hat), baseline=float(b_hat), diff=float(t_hat - b_hat), ci_low=float(d_lo),
+                ci_high=float(d_hi), ratio=float(t_hat / b_hat) if b_hat > 0 else float("nan"),
+                ratio_low=float(r_lo), ratio_high=float(r_hi), treated_low=float(t_lo), treated_high=float(t_hi),
+                base_low=float(b_lo), base_high=float(b_hi))  # fmt: skip
 
 
 def correlation(

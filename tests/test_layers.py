@@ -10,9 +10,10 @@ import pytest
 AFA = Path(__file__).resolve().parents[1] / "afa"
 #: One module (or a pair serving one rule) per rule family.
 STAGES = {"afa.demos", "afa.features", "afa.train", "afa.evaluate", "afa.frames", "afa.analysis_masks",
-          "afa.analysis", "afa.correlations", "afa.analysis_figures", "afa.report", "afa.scenes",
+          "afa.analysis", "afa.correlations", "afa.analysis_figures", "afa.report", "afa.report_figures", "afa.scenes",
           "afa.lerobot.export", "afa.lerobot.importer", "afa.lerobot.offline", "afa.deploy"}  # fmt: skip
-SAME_RULE = {("afa.analysis_figures", "afa.correlations")}  # rule analysis_report: its table and its figures
+#: Pairs serving one rule (its tables and its figures): the figure module may import the table module.
+SAME_RULE = {("afa.analysis_figures", "afa.correlations"), ("afa.report_figures", "afa.report")}
 PARTS = {"afa.envs", "afa.policy", "afa.seeds", "afa.rollouts", "afa.sam2_masks", "afa.attention", "afa.lerobot.source"}
 FOUNDATIONS = {"afa.io", "afa.config", "afa.codehash", "afa.pvr", "afa.pooling", "afa.stats", "afa.utils"}
 

@@ -10,7 +10,7 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from afa import report, stats
+from afa import report, report_figures, stats
 from afa.io import display_label
 from afa.io.rollouts import COLUMNS as ROLLOUT_COLUMNS
 
@@ -144,7 +144,7 @@ def test_missing_run_is_refused(rollout_csvs, tmp_path):
 def test_plot_results_is_vector_pdf(tables, tmp_path):
     out, _ = tables
     pdf = tmp_path / "fig_results.pdf"
-    report.plot_results(out / "t.csv", pdf)
+    report_figures.plot_results(out / "t.csv", pdf)
     data = pdf.read_bytes()
     assert data.startswith(b"%PDF")
     assert b"/Subtype /Image" not in data  # vector only: no raster images inside
@@ -310,17 +310,17 @@ def test_gain_ratio_and_averages_over_pretrained_pvrs(wide):
 def test_paired_bootstrap_keeps_the_pairing():
     rng = np.random.default_rng(0)
     base = rng.random((5, 3))
-    r = report.paired_bootstrap([base + 0.1], [base], reps=500, seed=0)
+    r = stats.paired_bootstrap([base + 0.1], [base], reps=500, seed=0)
     assert r["diff"] == approx6(0.1) and r["ci_low"] == approx6(0.1) and r["ci_high"] == approx6(0.1)
     assert r["base_high"] - r["base_low"] > 0.05
     with pytest.raises(ValueError, match="shape"):
-        report.paired_bootstrap([base], [base[:4]])
+        stats.paired_bootstrap([base], [base[:4]])
 
 
 def test_plot_results_draws_all_ood(wide, tmp_path):
     _, out = wide
     pdf = tmp_path / "fig.pdf"
-    report.plot_results(out / "t.csv", pdf)
+    report_figures.plot_results(out / "t.csv", pdf)
     try:
         txt = subprocess.run(["pdftotext", str(pdf), "-"], capture_output=True, text=True, check=True).stdout
     except (FileNotFoundError, subprocess.CalledProcessError):

@@ -1,6 +1,7 @@
 """Rule report: success tables (IQM, 95% stratified-bootstrap intervals), AFA minus raw PVR, Fig. 4."""
 
-from afa.report import aggregate, plot_results
+from afa.report import aggregate
+from afa.report_figures import plot_results
 from afa.utils import setup_logging
 
 setup_logging(snakemake.log[0])
