@@ -95,13 +95,8 @@ def generate_demos(
             ep = _run_episode(env, split, index, cfg.max_steps)
             n_tries += 1
             ok = bool(ep["success"].any())
-            log.info(
-                "%s try %d (layout seed %d): %s",
-                env_cfg.task,
-                index,
-                layout_seed(env_cfg.task, split, index),
-                "success" if ok else "failure",
-            )
+            log.info("%s try %d (layout seed %d): %s", env_cfg.task, index, layout_seed(env_cfg.task, split, index),
+                     "success" if ok else "failure")  # fmt: skip
             if ok:
                 demos_file.append_episode(f, ep, len(kept_tries))
                 kept_tries.append(index)
@@ -114,34 +109,14 @@ def generate_demos(
         if not kept_tries:
             raise RuntimeError(f"the scripted expert failed all {n_tries} tries of {env_cfg.task}")
         if len(kept_tries) < n_wanted:
-            log.warning(
-                "%s: only %d of %d demos succeeded in %d tries",
-                env_cfg.task,
-                len(kept_tries),
-                n_wanted,
-                n_tries,
-            )
+            log.warning("%s: only %d of %d demos succeeded in %d tries", env_cfg.task, len(kept_tries), n_wanted,
+                        n_tries)  # fmt: skip
         demos_file.write_index(
             f,
             offsets,
             kept_tries,
             [layout_seed(env_cfg.task, split, i) for i in kept_tries],
-            {
-                "task": env_cfg.task,
-                "camera": env_cfg.camera,
-                "image_size": env_cfg.image_size,
-                "shadows": env_cfg.shadows,
-                "multisample": env_cfg.multisample,
-                "n_episodes": len(kept_tries),
-                "n_episodes_requested": n_wanted,
-                "split": split,
-                "n_tries": n_tries,
-                "max_steps": cfg.max_steps,
-                "metaworld_version": metadata.version("metaworld"),
-                "mujoco_version": metadata.version("mujoco"),
-                "config": json.dumps({"demos": asdict(cfg), "env": env_cfg.to_dict()}, sort_keys=True),
-                "afa_version": afa.__version__,
-            },
+            _file_attrs(cfg, env_cfg, split, len(kept_tries), n_wanted, n_tries),
         )
     seconds = time.perf_counter() - t0
     stats = {
@@ -156,3 +131,24 @@ def generate_demos(
     }
     log.info("demos %s: %s", env_cfg.task, stats)
     return stats
+
+
+def _file_attrs(cfg: DemoConfig, env_cfg: EnvConfig, split: str, n_kept: int, n_wanted: int,
+                n_tries: int) -> dict[str, Any]:  # fmt: skip
+    """The demos file's attributes (its layout: :mod:`afa.io.demos`)."""
+    return {
+        "task": env_cfg.task,
+        "camera": env_cfg.camera,
+        "image_size": env_cfg.image_size,
+        "shadows": env_cfg.shadows,
+        "multisample": env_cfg.multisample,
+        "n_episodes": n_kept,
+        "n_episodes_requested": n_wanted,
+        "split": split,
+        "n_tries": n_tries,
+        "max_steps": cfg.max_steps,
+        "metaworld_version": metadata.version("metaworld"),
+        "mujoco_version": metadata.version("mujoco"),
+        "config": json.dumps({"demos": asdict(cfg), "env": env_cfg.to_dict()}, sort_keys=True),
+        "afa_version": afa.__version__,
+    }
