@@ -15,8 +15,8 @@
 # and the report's interval (a stratified bootstrap of the mean of D) has a 95% width ~ 2 x 1.96 sd / sqrt(n):
 #   per PVR, 2 tasks x 3 seeds = 6 runs:                           2 x 1.96 x 0.28 / sqrt(6)  = 45 points
 #   pooled over the three EfficientNets (18 runs):                 2 x 1.96 x 0.28 / sqrt(18) = 26.1 points
-# So this study cannot put a per-PVR interval under 20 points: that needs sd(D)^2 x (2 x 1.96 / 0.2)^2 ~ 31
-# runs per PVR, about 5x this grid (~7 h on 2 cores at the rates below). Pairing lowers var(D) when both
+# So this study cannot put a per-PVR interval under 20 points: that needs sd(D)^2 x (2 x 1.96 / 0.2)^2,
+# ~ 31 runs per PVR, about 5x this grid (~7 h on 2 cores at the rates below). Pairing lowers var(D) when both
 # policies fail or succeed on the same scenes; the measured intervals are in docs/cpu-study/.
 #
 # ---- What it costs (measured in the default run on the 2-core machine, one thread a job) ----------

@@ -61,11 +61,22 @@ def test_multi_seed_matches_single_seed(tmp_path, pooling):
     together = fit(data, pooling, [3, 7, 11], cfg, PARAMS[pooling], stacked=True, progress=False, val_data=val)
     alone = fit(data, pooling, [7], cfg, PARAMS[pooling], stacked=False, progress=False, val_data=val)[0]
     a, b = together[1].policy.state_dict(), alone.policy.state_dict()
-    # Batched (vmapped) kernels may sum in another order than the unbatched ones. On the development
-    # machine global/ss/afa come out bit-identical and tl (its conv is batched as a grouped conv) within
-    # 2e-7 after 30 Adam steps; the tolerance leaves room for other BLAS builds and thread counts.
+    # Batched (vmapped) kernels may sum in another order than the unbatched ones: on one machine
+    # global/ss/afa came out bit-identical and tl (its conv is batched as a grouped conv) within 2e-7 after
+    # 30 Adam steps; the tolerance leaves room for other BLAS builds and thread counts.
+    # Spatial Softmax's projection bias adds a constant to each keypoint map, which its softmax over the
+    # locations removes: its gradient is zero up to rounding, and Adam (which divides by the gradient's
+    # size, floored at eps) turns that rounding into steps of ~lr * 1e-2. Its value is arbitrary and its
+    # effect on the pooled output is nil, so the output is compared instead of that parameter.
+    free = {"pooling.proj.bias"} if pooling == "ss" else set()
     for k in a:
-        torch.testing.assert_close(a[k], b[k], rtol=1e-5, atol=1e-6, msg=f"{pooling}: {k}")
+        if k not in free:
+            torch.testing.assert_close(a[k], b[k], rtol=1e-5, atol=1e-6, msg=f"{pooling}: {k}")
+    tokens = torch.randn(5, GRID[0] * GRID[1], C, generator=torch.Generator().manual_seed(0))
+    with torch.no_grad():
+        pa, _ = together[1].policy.pooling.pool(tokens, tokens.mean(1))
+        pb, _ = alone.policy.pooling.pool(tokens, tokens.mean(1))
+    torch.testing.assert_close(pa, pb, rtol=1e-5, atol=1e-6, msg=f"{pooling}: pooled output")
     for ra, rb in zip(together[1].curve, alone.curve):
         assert ra["train_loss"] == pytest.approx(rb["train_loss"], rel=1e-5)
         assert ra["val_loss"] == pytest.approx(rb["val_loss"], rel=1e-5)
