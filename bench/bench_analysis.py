@@ -22,13 +22,13 @@ import h5py
 import numpy as np
 import torch
 
-from afa.analysis import _per_frame_metrics
-from afa.attention import frame_attention
-from afa.features import write_features
+from afa.analysis.metrics import _per_frame_metrics
 from afa.io.features import load_features
-from afa.policy import Policy
-from afa.pooling import create_pooling
+from afa.policy.attention import frame_attention
+from afa.policy.model import Policy
+from afa.policy.pooling import create_pooling
 from afa.pvr import create_pvr
+from afa.pvr.features import write_features
 
 
 def timed(fn, reps: int = 2) -> float:
@@ -92,7 +92,7 @@ def main() -> None:
             ("AFA query attention (policy forward, cached tokens)", t_afa),
             ("metrics (upsample, mass, entropy, Jaccard, per head)", t_metrics)]  # fmt: skip
     if args.sam2:
-        from afa.sam2_masks import Sam2Segmenter, prompts_from_sim_mask
+        from afa.analysis.sam2 import Sam2Segmenter, prompts_from_sim_mask
 
         seg = Sam2Segmenter(random_init=True)
         pr = [prompts_from_sim_mask(masks[0])]

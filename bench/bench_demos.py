@@ -2,7 +2,7 @@
 
 Measured in one process, one after the other:
   floor        MetaWorld step + one render of the image (no expert, no mask, no HDF5)
-  demos        afa.demos.generate_demos (expert, image + mask from one scene update, gzip HDF5)
+  demos        afa.sim.demos.generate_demos (expert, image + mask from one scene update, gzip HDF5)
   render       per-frame cost of an in-domain, a lighting and a texture frame (scenes applied once)
   switch       cost of applying a scene (lighting: model arrays + kinematics; texture: tex_data + upload)
   quality      render cost with shadows (and reflections) on vs off, and of the mask render
@@ -20,9 +20,9 @@ from pathlib import Path
 
 import numpy as np
 
-from afa.demos import DemoConfig, generate_demos
-from afa.envs import EnvConfig, VisuomotorEnv
-from afa.envs.perturb import sample_scene
+from afa.sim.demos import DemoConfig, generate_demos
+from afa.sim.metaworld import EnvConfig, VisuomotorEnv
+from afa.sim.metaworld.perturb import sample_scene
 
 
 def per_call(fn, n: int) -> float:

@@ -4,7 +4,7 @@ the one-env, one-forward-per-step loop that peer code bases use, and where the t
 Measured in one process, one after the other, on the same rollouts (domains x rollouts, max_steps each):
   reference    one env, rollouts one after another; each step: render -> encode(1 image) -> policy.act
                -> step (PVM-Robotics / CortexBench style)
-  batched      afa.evaluate.run_rollouts with --n-envs environments in lockstep
+  batched      afa.evaluation.evaluate.run_rollouts with --n-envs environments in lockstep
   breakdown    seconds per component of the batched run (reset, env step = physics + render, PVR, policy);
                the env step is split into physics and render with separate per-call timings
   projection   the paper grid's cost (config/paper.yaml) from the measured per-step costs
@@ -26,14 +26,14 @@ import warnings
 import numpy as np
 import torch
 
-from afa.config import EvalConfig
-from afa.envs import EnvConfig, VisuomotorEnv
-from afa.envs.perturb import sample_scene
-from afa.policy import Policy
-from afa.pooling import create_pooling
+from afa.core.config import EvalConfig
+from afa.core.utils import stable_hash
+from afa.evaluation.lockstep import run_rollouts
+from afa.policy.model import Policy
+from afa.policy.pooling import create_pooling
 from afa.pvr import create_pvr
-from afa.rollouts import run_rollouts
-from afa.utils import stable_hash
+from afa.sim.metaworld import EnvConfig, VisuomotorEnv
+from afa.sim.metaworld.perturb import sample_scene
 
 
 def reference_loop(policy, pvr, env_cfg, cfg: EvalConfig, seed: int) -> tuple[int, float]:

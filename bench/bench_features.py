@@ -22,8 +22,8 @@ import h5py
 import numpy as np
 import torch
 
-from afa.features import write_features
 from afa.pvr import create_pvr
+from afa.pvr.features import write_features
 
 
 def make_demos(path: Path, n: int, size: int = 224) -> None:

@@ -26,7 +26,7 @@ import h5py
 import numpy as np
 import torch
 
-from afa.train import TrainConfig, TrainData, fit, load_training_data, train_policies
+from afa.policy.train import TrainConfig, TrainData, fit, load_training_data, train_policies
 
 # ViT-B/16, EfficientNet-Lite0 and ResNet-50 token maps at 224 px
 SIZES = {"vitb": (768, (14, 14)), "effnet": (1280, (7, 7)), "r50": (2048, (7, 7))}
@@ -69,7 +69,7 @@ def in_memory(c: int, grid: tuple[int, int], frames: int, ep_len: int = 50) -> T
 
 _PROC_CODE = (
     "import sys, torch; torch.set_num_threads(int(sys.argv[5]));"
-    "from afa.train import TrainConfig, train_policies;"
+    "from afa.policy.train import TrainConfig, train_policies;"
     "cfg = TrainConfig(steps=int(sys.argv[4]), batch_size=128, warmup_steps=0,"
     " eval_every=int(sys.argv[4]));"
     "train_policies(sys.argv[1], sys.argv[2], sys.argv[3], [int(sys.argv[6])], cfg, [sys.argv[7]], progress=False)"

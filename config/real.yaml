@@ -1,6 +1,6 @@
 # The paper's real-world protocol (its Sec. IV-D, Table II) on LeRobot datasets:
 #   snakemake --cores 2 real --configfile config/real.yaml        (offline evaluation; README "Real robots")
-#   python -m afa.deploy --policy results/policies/dinov3/afa/so101_pick_place/seed0/policy.pt --port ...
+#   python -m afa.robots.deploy --policy results/policies/dinov3/afa/so101_pick_place/seed0/policy.pt --port ...
 # DINOv3 ViT-B/16 features, the PVR's own global feature ("pvr", raw) against AFA, behaviour cloning as in
 # simulation. --configfile merges over config.yaml; every key that matters is set here.
 #
@@ -11,7 +11,7 @@
 # recorded OOD episodes are what the offline action error needs. The paper's SO-101 policy saw a wrist camera
 # and a top-down ZED2i; this pipeline's policies see one camera: the top-down one here.
 # The planar-pushing task ran on a KUKA IIWA 14, not an SO-101: its dataset trains and evaluates offline the
-# same way (any LeRobot v3.0 dataset does), but afa.deploy drives SO-101 followers only.
+# same way (any LeRobot v3.0 dataset does), but afa.robots.deploy drives SO-101 followers only.
 pvrs: [dinov3]
 poolings: [global, afa]
 seeds: [0, 1, 2, 3, 4]

@@ -1,4 +1,14 @@
-"""The layering of docs/design.md: stages never import each other, foundations never import stages or parts."""
+"""The layout of docs/design.md: one package per stage family, floors that import only downward, no circles.
+
+- Floor 0, foundations: ``afa.core`` (configs, statistics, utilities, code hashes) and ``afa.io`` (the files
+  the stages pass between them). They import nothing else of ``afa``.
+- Floor 1, worlds and models: ``afa.sim`` (simulated worlds, demonstrations), ``afa.pvr`` (the PVR zoo and the
+  feature cache), ``afa.policy`` (poolings, the policy, training). They import floor 0 and not each other.
+- Floor 2, the study's later stages: ``afa.evaluation``, ``afa.analysis``, ``afa.report``, ``afa.robots``. They
+  import floors 0 and 1 and not each other: they meet through ``afa.io`` artifacts.
+- Across families, only a family's public face is imported: a package (its ``__init__``), never one of its
+  modules. Inside a family anything goes, except an import circle.
+"""
 
 from __future__ import annotations
 
@@ -8,53 +18,125 @@ from pathlib import Path
 import pytest
 
 AFA = Path(__file__).resolve().parents[1] / "afa"
-#: One module (or a pair serving one rule) per rule family.
-STAGES = {"afa.demos", "afa.features", "afa.train", "afa.evaluate", "afa.frames", "afa.analysis_masks",
-          "afa.analysis", "afa.correlations", "afa.analysis_figures", "afa.report", "afa.report_figures", "afa.scenes",
-          "afa.lerobot.export", "afa.lerobot.importer", "afa.lerobot.offline", "afa.deploy"}  # fmt: skip
-#: Pairs serving one rule (its tables and its figures): the figure module may import the table module.
-SAME_RULE = {("afa.analysis_figures", "afa.correlations"), ("afa.report_figures", "afa.report")}
-PARTS = {"afa.envs", "afa.policy", "afa.seeds", "afa.rollouts", "afa.sam2_masks", "afa.attention", "afa.lerobot.source"}
-FOUNDATIONS = {"afa.io", "afa.config", "afa.codehash", "afa.pvr", "afa.pooling", "afa.stats", "afa.utils"}
+FLOORS = {
+    "afa.core": 0,
+    "afa.io": 0,
+    "afa.sim": 1,
+    "afa.pvr": 1,
+    "afa.policy": 1,
+    "afa.evaluation": 2,
+    "afa.analysis": 2,
+    "afa.report": 2,
+    "afa.robots": 2,
+}
+MAX_MODULE_LINES = 400
+MAX_FUNCTION_LINES = 60
 
 
 def _module(path: Path) -> str:
-    rel = path.relative_to(AFA.parent).with_suffix("")
-    parts = list(rel.parts)
+    parts = list(path.relative_to(AFA.parent).with_suffix("").parts)
     return ".".join(parts[:-1] if parts[-1] == "__init__" else parts)
 
 
+MODULES = {_module(p): p for p in sorted(AFA.rglob("*.py"))}
+PACKAGES = {_module(p) for p in AFA.rglob("__init__.py")}
+
+
 def _imports(path: Path) -> set[str]:
+    """The ``afa`` modules a file imports anywhere in it (``from pkg import sub`` names the submodule)."""
     out = set()
     for node in ast.walk(ast.parse(path.read_text())):
         if isinstance(node, ast.ImportFrom) and node.module and node.level == 0:
-            out.add(node.module)
-            out.update(f"{node.module}.{a.name}" for a in node.names)
+            subs = {f"{node.module}.{a.name}" for a in node.names} & MODULES.keys()
+            out |= subs
+            if len(subs) < len(node.names):
+                out.add(node.module)
         elif isinstance(node, ast.Import):
             out.update(a.name for a in node.names)
     return {m for m in out if m.startswith("afa.")}
 
 
-def _owner(module: str, groups: set[str]) -> str | None:
-    return next((g for g in groups if module == g or module.startswith(g + ".")), None)
+def _family(module: str) -> str | None:
+    return next((f for f in FLOORS if module == f or module.startswith(f + ".")), None)
 
 
-MODULES = {_module(p): p for p in AFA.rglob("*.py")}
+@pytest.mark.parametrize("module", sorted(m for m in MODULES if m != "afa"))
+def test_imports_run_down_the_floors_through_public_packages(module):
+    fam = _family(module)
+    assert fam is not None, f"{module} is in no family of docs/design.md; place it in one of {sorted(FLOORS)}"
+    bad = []
+    for target in _imports(MODULES[module]):
+        tfam = _family(target)
+        if tfam is None or tfam == fam:
+            continue
+        if FLOORS[tfam] > FLOORS[fam] or (FLOORS[tfam] == FLOORS[fam] and FLOORS[fam] > 0):
+            bad.append(f"{target} (family {tfam}, floor {FLOORS[tfam]}; {module} is on floor {FLOORS[fam]})")
+        elif FLOORS[tfam] > 0 and target not in PACKAGES:
+            bad.append(f"{target} (a module of {tfam}: import it from its package instead)")
+    assert not bad, f"{module} imports {bad}; move the shared piece down a floor or export it from its package"
 
 
-@pytest.mark.parametrize("module", sorted(m for m in MODULES if m in STAGES))
-def test_a_stage_imports_no_other_stage(module):
-    bad = {m for m in _imports(MODULES[module]) if (s := _owner(m, STAGES)) and s != module and (module, s) not in SAME_RULE}
-    assert not bad, f"{module} imports the stage(s) {sorted(bad)}; move the shared piece down a floor"
+def _graph() -> dict[str, set[str]]:
+    return {m: {t for t in _imports(p) if t in MODULES and t != m} for m, p in MODULES.items()}
 
 
-@pytest.mark.parametrize("module", sorted(m for m in MODULES if _owner(m, FOUNDATIONS)))
-def test_a_foundation_imports_no_stage_or_part(module):
-    bad = {m for m in _imports(MODULES[module]) if _owner(m, STAGES) or _owner(m, PARTS)}
-    assert not bad, f"{module} imports {sorted(bad)}"
+def _cycles(graph: dict[str, set[str]]) -> list[list[str]]:
+    """Every strongly connected component of more than one module (Tarjan)."""
+    index: dict[str, int] = {}
+    low: dict[str, int] = {}
+    stack: list[str] = []
+    on: set[str] = set()
+    out: list[list[str]] = []
+
+    def visit(v: str) -> None:
+        index[v] = low[v] = len(index)
+        stack.append(v)
+        on.add(v)
+        for w in graph[v]:
+            if w not in index:
+                visit(w)
+                low[v] = min(low[v], low[w])
+            elif w in on:
+                low[v] = min(low[v], index[w])
+        if low[v] == index[v]:
+            comp = []
+            while True:
+                w = stack.pop()
+                on.discard(w)
+                comp.append(w)
+                if w == v:
+                    break
+            if len(comp) > 1:
+                out.append(sorted(comp))
+
+    for v in sorted(graph):
+        if v not in index:
+            visit(v)
+    return out
 
 
-def test_every_module_has_a_floor():
-    unplaced = [m for m in MODULES if m not in ("afa", "afa.lerobot")
-                and not (_owner(m, STAGES) or _owner(m, PARTS) or _owner(m, FOUNDATIONS))]
-    assert not unplaced, f"modules outside docs/design.md's layers: {unplaced}"
+def test_cycle_finder_finds_a_known_circle():
+    assert _cycles({"a": {"b"}, "b": {"c"}, "c": {"a"}, "d": {"a"}}) == [["a", "b", "c"]]
+    assert _cycles({"a": {"b"}, "b": set()}) == []
+
+
+def test_no_import_circle():
+    """Counting imports inside functions and under TYPE_CHECKING too: a circle is a circle to a reader."""
+    graph = _graph()
+    # a package's __init__ re-exports its children; a child importing its own package back is the circle
+    assert not _cycles(graph), f"import circles: {_cycles(graph)}"
+
+
+@pytest.mark.parametrize("module", sorted(MODULES))
+def test_module_and_functions_are_short(module):
+    path = MODULES[module]
+    text = path.read_text()
+    n = len(text.splitlines())
+    assert n <= MAX_MODULE_LINES, f"{path} has {n} lines (> {MAX_MODULE_LINES}): split it by concept"
+    long = [
+        f"{node.name} ({node.end_lineno - node.lineno + 1} lines, line {node.lineno})"
+        for node in ast.walk(ast.parse(text))
+        if isinstance(node, (ast.FunctionDef, ast.AsyncFunctionDef))
+        and node.end_lineno - node.lineno + 1 > MAX_FUNCTION_LINES
+    ]
+    assert not long, f"{path}: functions over {MAX_FUNCTION_LINES} lines: {long}"

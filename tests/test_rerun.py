@@ -95,11 +95,11 @@ def _restore(repo: Repo, rel: str, text: str) -> None:
 
 
 def test_comment_and_docstring_edits_rerun_nothing(repo):
-    rel = "afa/evaluate.py"
+    rel = "afa/evaluation/evaluate.py"
     text = repo.edit(
         rel,
-        "\nfrom afa.config import EvalConfig\n",
-        "\n# a new comment\n\n\nfrom afa.config import EvalConfig  # why\n",
+        "\nfrom afa.core.config import EvalConfig\n",
+        "\n# a new comment\n\n\nfrom afa.core.config import EvalConfig  # why\n",
     )
     try:
         assert repo.planned() == {}
@@ -113,25 +113,25 @@ def test_comment_and_docstring_edits_rerun_nothing(repo):
 
 def test_editing_evaluate_reruns_evaluation_and_its_downstream_only(repo):
     text = repo.edit(
-        "afa/evaluate.py",
-        "\nfrom afa.config import EvalConfig\n",
-        "\nfrom afa.config import EvalConfig\n\nCHANGED = 1\n",
+        "afa/evaluation/evaluate.py",
+        "\nfrom afa.core.config import EvalConfig\n",
+        "\nfrom afa.core.config import EvalConfig\n\nCHANGED = 1\n",
     )
     try:
         counts = repo.planned()
         # 2 PVRs x 4 poolings x 2 seeds, then the success table/figure and the correlations that read it
         assert counts == {"evaluate": 16, "report": 1, "analysis_report": 1, "all": 1, "total": 19}
     finally:
-        _restore(repo, "afa/evaluate.py", text)
+        _restore(repo, "afa/evaluation/evaluate.py", text)
 
 
 def test_editing_one_pooling_reruns_that_poolings_policies_only(repo):
-    rel = "afa/pooling/spatial_softmax.py"
+    rel = "afa/policy/pooling/spatial_softmax.py"
     text = repo.edit(rel, "\nimport torch\n", "\nimport torch\n\nCHANGED = 1\n")
     try:
         counts = repo.planned()
         # ss: 2 PVRs x 2 seeds trained and evaluated; it has no attention, so no metrics job
-        # (table_pvrs reads the pooling registry through afa.report)
+        # (table_pvrs reads the pooling registry through afa.report.tables)
         assert counts == {
             "train": 4,
             "evaluate": 4,
@@ -146,13 +146,13 @@ def test_editing_one_pooling_reruns_that_poolings_policies_only(repo):
 
 
 def test_editing_shared_training_code_reruns_every_policy(repo):
-    text = repo.edit("afa/seeds.py", "\nimport torch\n", "\nimport torch\n\nCHANGED = 1\n")
+    text = repo.edit("afa/policy/seeds.py", "\nimport torch\n", "\nimport torch\n\nCHANGED = 1\n")
     try:
         counts = repo.planned()
         assert counts["train"] == 16 and counts["evaluate"] == 16 and "features" not in counts
         assert counts["attention_metrics"] == 4  # the afa policies' metrics read the retrained policies
     finally:
-        _restore(repo, "afa/seeds.py", text)
+        _restore(repo, "afa/policy/seeds.py", text)
 
 
 def test_adding_a_seed_trains_and_evaluates_that_seed_only(repo):

@@ -6,8 +6,8 @@ from pathlib import Path
 
 import yaml
 
-from afa.config import load_config
-from afa.envs.perturb import DOMAINS
+from afa.core.config import load_config
+from afa.sim.metaworld.perturb import DOMAINS
 
 ROOT = Path(__file__).resolve().parents[1]
 SCHEMA = ROOT / "workflow" / "schemas" / "config.schema.yaml"

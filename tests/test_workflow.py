@@ -117,7 +117,7 @@ def test_tiny_end_to_end_run(tmp_path):
     assert "mass_distractors" in metric_table.columns
     assert set(table["pooling"]) == {"global", "ss", "tl", "afa"}
     # trained on every demo, validated on the separate validation episode
-    from afa.policy import load_policy
+    from afa.policy.model import load_policy
 
     _, cfg = load_policy(tmp_path / "results/policies/efficientnet_lite0/afa/button-press-wall-v3/seed0/policy.pt")
     assert cfg["train_episodes"] == 2 and cfg["val_episodes"] == 1

@@ -9,7 +9,7 @@ chunk; ``proprio`` float32 (N, 4); ``actions`` float32 (N, 4); ``success`` bool 
 ``n_tries``, ``max_steps``, ``split`` (``train``, or ``val`` for ``{task}-val.h5``), versions, ``config``
 (JSON) and ``mask_labels`` (JSON).
 Frame ``t`` of an episode holds the observation before action ``t``; ``success[t]`` is the flag after it.
-Demos imported from a LeRobot dataset (:mod:`afa.lerobot.importer`) use the same layout with images of the
+Demos imported from a LeRobot dataset (:mod:`afa.robots.importer`) use the same layout with images of the
 camera's own (H, W), state/action widths of the arm, no ``success`` and masks only when the dataset has them;
 their attributes add ``source: lerobot``, ``split``, ``fps`` and ``lerobot`` (JSON: keys, fps, camera, episodes).
 """

@@ -28,7 +28,7 @@ from __future__ import annotations
 
 from afa.pvr import weights as W
 from afa.pvr.base import CLIP_MEAN, CLIP_STD, HALF, Preprocessing
-from afa.pvr.registry import PVRSpec, register_pvr
+from afa.pvr.spec import PVRSpec, register_pvr
 
 IMAGENET = Preprocessing()
 VIT_B16 = "ViT-B/16"

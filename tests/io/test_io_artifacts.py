@@ -122,8 +122,8 @@ def test_open_h5_names_the_file_when_a_dataset_is_absent_and_passes_other_errors
 def _policy(seed=0):
     import torch
 
-    from afa.policy import Policy
-    from afa.pooling import create_pooling
+    from afa.policy.model import Policy
+    from afa.policy.pooling import create_pooling
 
     torch.manual_seed(seed)
     return Policy(create_pooling("afa", 32, (4, 4)), hidden=(8, 8))
@@ -136,7 +136,7 @@ CONFIG = {"pvr": "random_vit_t16", "task": "drawer-open-v3", "seed": 0,
 def test_save_policy_is_byte_identical_across_paths(tmp_path):
     import torch
 
-    from afa.policy import load_policy, save_policy
+    from afa.policy.model import load_policy, save_policy
 
     pol = _policy()
     a, b = tmp_path / "a" / "policy.pt", tmp_path / "b" / "other_name.pt"
@@ -152,7 +152,7 @@ def test_save_policy_is_byte_identical_across_paths(tmp_path):
 
 
 def test_read_checkpoint_on_a_truncated_file_names_it(tmp_path):
-    from afa.policy import save_policy
+    from afa.policy.model import save_policy
 
     path = tmp_path / "seed0" / "policy.pt"
     save_policy(path, _policy(), CONFIG)

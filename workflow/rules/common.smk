@@ -3,8 +3,8 @@ import os
 import re
 import warnings
 
-from afa.codehash import code_hash as _code_hash
-from afa.config import ConfigError, build_configs, validate_config
+from afa.core.codehash import code_hash as _code_hash
+from afa.core.config import ConfigError, build_configs, validate_config
 from afa.io.manifest import load_manifest
 from afa.io.manifest import weight_file as manifest_weight_file
 
@@ -44,7 +44,7 @@ N_VAL_EPISODES = config["demos"]["n_val_episodes"]
 
 def _pooling_facts():
     """Each configured pooling's constructor arguments (checked against the constructor) and attention source."""
-    from afa.pooling import check_params, get_pooling
+    from afa.policy.pooling import check_params, get_pooling
 
     params, sources = {}, {}
     for p in POOLINGS:
@@ -71,7 +71,7 @@ ATTENTION_POOLINGS = [p for p in POOLINGS if ATTENTION_SOURCE[p] != "none"]
 QUERY_POOLINGS = [p for p in POOLINGS if ATTENTION_SOURCE[p] == "query"]
 
 
-# -- code-aware rerun triggers (afa.codehash): a `params` entry per rule, so editing the afa code a job runs
+# -- code-aware rerun triggers (afa.core.codehash): a `params` entry per rule, so editing the afa code a job runs
 # reruns that job and its downstream; comments, formatting and docstrings rerun nothing.
 def _script(name):
     return os.path.join(workflow.basedir, "workflow", "scripts", name)
@@ -87,7 +87,7 @@ _POOLING_HASHES = {}
 
 def pooling_code_hash(script):
     """Per-pooling hash for jobs of one pooling: its own module plus the shared code, not other poolings'."""
-    from afa.pooling import get_pooling
+    from afa.policy.pooling import get_pooling
 
     def _hash(wildcards):
         key = (script, get_pooling(wildcards.pooling).__module__)
@@ -245,7 +245,7 @@ def final_targets():
 
 
 # ---- Real robots: LeRobot datasets (real_datasets:, README "Real robots") ----------------------------
-from afa.lerobot.source import RealDatasetError, parse_real_datasets
+from afa.robots.source import RealDatasetError, parse_real_datasets
 
 try:
     # Checks every entry against its dataset's meta/ (keys, camera, fps, episodes) before any job.

@@ -79,7 +79,7 @@ properties:
              random_resnet50]
     default: [efficientnet_lite0, random_vit_t16]
   poolings:
-    description: "Poolings of the PVR's tokens (registry names, `afa.pooling.list_poolings()`): global (the PVR's global feature, 'PVR' in tables), ss (Spatial Softmax), tl (TokenLearner), afa. The old name 'pvr' is accepted for 'global' with a deprecation warning."
+    description: "Poolings of the PVR's tokens (registry names, `afa.policy.pooling.list_poolings()`): global (the PVR's global feature, 'PVR' in tables), ss (Spatial Softmax), tl (TokenLearner), afa. The old name 'pvr' is accepted for 'global' with a deprecation warning."
     type: array
     minItems: 1
     uniqueItems: true
@@ -230,7 +230,7 @@ properties:
     default: {}
     properties:
       export_fps: {description: Frame rate recorded in exported sim datasets (MetaWorld's control rate is 80)., type: integer, minimum: 1, default: 80}
-      export_preset: {description: "SVT-AV1 preset of exported videos (LeRobot's default skips small motion between frames: afa/lerobot/export.py).", type: integer, minimum: 0, maximum: 13, default: 8}
+      export_preset: {description: "SVT-AV1 preset of exported videos (LeRobot's default skips small motion between frames: afa/robots/export.py).", type: integer, minimum: 0, maximum: 13, default: 8}
       export_crf: {description: SVT-AV1 quality of exported videos (lower is better)., type: integer, minimum: 0, maximum: 63, default: 20}
       tolerance: {description: "Offline evaluation: a step is within tolerance when every action dimension is within this many normalised units (the training range is [-1, 1]) of the recorded action.", type: number, exclusiveMinimum: 0, default: 0.1}
       bootstrap_reps: {description: Stratified-bootstrap resamples of the offline table's intervals., type: integer, minimum: 100, default: 2000}

@@ -1,8 +1,8 @@
 """Rule analysis_frames: frames of every domain with simulator masks, for the attention metrics."""
 
-from afa.envs import EnvConfig
-from afa.frames import make_analysis_frames
-from afa.utils import setup_logging
+from afa.analysis.frames import make_analysis_frames
+from afa.core.utils import setup_logging
+from afa.sim.metaworld import EnvConfig
 
 setup_logging(snakemake.log[0])
 p = snakemake.params

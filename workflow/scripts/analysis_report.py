@@ -1,8 +1,8 @@
 """Rule analysis_report: the paper's Fig. 5 (attention metrics vs OOD success) and Fig. 1 (heatmaps)."""
 
-from afa.analysis_figures import plot_attention, plot_correlations
-from afa.correlations import correlations, pvr_has_attention
-from afa.utils import setup_logging
+from afa.analysis.correlations import correlations, pvr_has_attention
+from afa.analysis.figures import plot_attention, plot_correlations
+from afa.core.utils import setup_logging
 
 setup_logging(snakemake.log[0])
 inp, out = snakemake.input, snakemake.output

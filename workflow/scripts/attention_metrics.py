@@ -1,10 +1,10 @@
 """Rule attention_metrics: attention mass, entropy and Jaccard of each seed's policy on cached frame features."""
 
-from afa.utils import set_threads, setup_logging
+from afa.core.utils import set_threads, setup_logging
 
 setup_logging(snakemake.log[0])
 set_threads(snakemake.threads)
-from afa.analysis import attention_metrics  # noqa: E402
+from afa.analysis.metrics import attention_metrics  # noqa: E402
 
 inp = snakemake.input
 policies = list(inp.policies) or [None] * len(snakemake.output)

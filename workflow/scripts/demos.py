@@ -1,9 +1,9 @@
 """Rules demos and demos_val: scripted-expert demonstrations of one task (split train or val)."""
 
-from afa.config import DemoConfig
-from afa.demos import generate_demos
-from afa.envs import EnvConfig
-from afa.utils import setup_logging
+from afa.core.config import DemoConfig
+from afa.core.utils import setup_logging
+from afa.sim.demos import generate_demos
+from afa.sim.metaworld import EnvConfig
 
 log = setup_logging(snakemake.log[0])
 stats = generate_demos(

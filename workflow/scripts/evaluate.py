@@ -1,12 +1,12 @@
 """Rule evaluate: closed-loop rollouts of each seed's policy in every configured domain."""
 
-from afa.config import EvalConfig
-from afa.envs import EnvConfig
-from afa.utils import set_threads, setup_logging
+from afa.core.config import EvalConfig
+from afa.core.utils import set_threads, setup_logging
+from afa.sim.metaworld import EnvConfig
 
 setup_logging(snakemake.log[0])
 set_threads(snakemake.threads)
-from afa.evaluate import evaluate_policy  # noqa: E402
+from afa.evaluation.evaluate import evaluate_policy  # noqa: E402
 from afa.pvr import create_pvr  # noqa: E402  (after set_threads; before any rendering)
 
 # n_envs changes no result (rollouts are seeded per (seed, domain, rollout)), so it is read from the

@@ -4,11 +4,11 @@ The frames are the rule's first input (`demos`: a task's demonstrations, or `fra
 the cache layout is the same. `source_rule` names the rule that made them, for the error messages.
 """
 
-from afa.utils import set_threads, setup_logging
+from afa.core.utils import set_threads, setup_logging
 
 setup_logging(snakemake.log[0])
 set_threads(snakemake.threads)
-from afa.features import extract_features  # noqa: E402
+from afa.pvr.features import extract_features  # noqa: E402
 
 extract_features(
     snakemake.wildcards.pvr,

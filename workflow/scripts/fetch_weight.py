@@ -2,8 +2,8 @@
 
 from pathlib import Path
 
+from afa.core.utils import setup_logging
 from afa.pvr.weights import fetch_weights
-from afa.utils import setup_logging
 
 setup_logging(snakemake.log[0])
 fetch_weights(snakemake.params.pvr, Path(snakemake.output[0]).parent)

@@ -2,8 +2,8 @@
 
 from pathlib import Path
 
-from afa.lerobot.offline import plot_attention_real
-from afa.utils import setup_logging
+from afa.core.utils import setup_logging
+from afa.robots.offline import plot_attention_real
 
 setup_logging(snakemake.log[0])
 inp = snakemake.input

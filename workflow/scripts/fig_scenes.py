@@ -1,8 +1,8 @@
 """Rule fig_scenes: the paper's Fig. 3 (scenes of every domain) with the simulator's masks."""
 
-from afa.envs import EnvConfig
-from afa.scenes import draw_scenes
-from afa.utils import setup_logging
+from afa.core.utils import setup_logging
+from afa.sim.metaworld import EnvConfig
+from afa.sim.scenes import draw_scenes
 
 setup_logging(snakemake.log[0])
 env = snakemake.params.env

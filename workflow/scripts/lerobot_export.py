@@ -1,7 +1,7 @@
 """Rule lerobot_export: a task's demos as a LeRobot dataset."""
 
-from afa.lerobot.export import export_demos
-from afa.utils import setup_logging
+from afa.core.utils import setup_logging
+from afa.robots.export import export_demos
 
 setup_logging(snakemake.log[0])
 export_demos(

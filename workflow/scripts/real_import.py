@@ -1,8 +1,8 @@
 """Rule real_import: one split of a real LeRobot dataset in the demos layout."""
 
-from afa.lerobot.importer import import_split
-from afa.lerobot.source import RealDataset
-from afa.utils import setup_logging
+from afa.core.utils import setup_logging
+from afa.robots.importer import import_split
+from afa.robots.source import RealDataset
 
 setup_logging(snakemake.log[0])
 import_split(

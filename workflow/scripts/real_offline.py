@@ -1,7 +1,7 @@
 """Rule real_offline: action error of every seed's policy on one held-out real split."""
 
-from afa.lerobot.offline import write_offline_csv
-from afa.utils import setup_logging
+from afa.core.utils import setup_logging
+from afa.robots.offline import write_offline_csv
 
 setup_logging(snakemake.log[0])
 write_offline_csv(

@@ -1,7 +1,7 @@
 """Rule real_table: IQM table of the offline action error and its figure."""
 
-from afa.lerobot.offline import offline_table, plot_offline
-from afa.utils import setup_logging
+from afa.core.utils import setup_logging
+from afa.robots.offline import offline_table, plot_offline
 
 setup_logging(snakemake.log[0])
 out = snakemake.output

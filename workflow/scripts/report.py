@@ -1,8 +1,8 @@
 """Rule report: success tables (IQM, 95% stratified-bootstrap intervals), AFA minus raw PVR, Fig. 4."""
 
-from afa.report import aggregate
-from afa.report_figures import plot_results
-from afa.utils import setup_logging
+from afa.core.utils import setup_logging
+from afa.report.figures import plot_results
+from afa.report.tables import aggregate
 
 setup_logging(snakemake.log[0])
 out = snakemake.output

@@ -8,12 +8,12 @@ stacked in one vmapped model when the device is a GPU).
 
 from pathlib import Path
 
-from afa.config import TrainConfig
-from afa.utils import resolve_device, set_threads, setup_logging
+from afa.core.config import TrainConfig
+from afa.core.utils import resolve_device, set_threads, setup_logging
 
 setup_logging(snakemake.log[0])
 set_threads(snakemake.threads)
-from afa.train import train_policies  # noqa: E402
+from afa.policy.train import train_policies  # noqa: E402
 
 cfg = TrainConfig(**snakemake.params.train)
 stacked = {

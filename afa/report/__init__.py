@@ -1,0 +1,2 @@
+"""The study's results: success tables with intervals (``afa.report.tables``) and Fig. 4
+(``afa.report.figures``)."""

@@ -1,0 +1,47 @@
+"""afa.core.codehash: the modules a script's job runs, and a hash blind to comments, formatting and docstrings."""
+
+from __future__ import annotations
+
+import shutil
+from pathlib import Path
+
+from afa.core.codehash import CodeGraph, code_hash
+
+ROOT = Path(__file__).resolve().parents[2]
+
+
+def _copy(tmp_path: Path) -> tuple[Path, Path]:
+    pkg = tmp_path / "afa"
+    shutil.copytree(ROOT / "afa", pkg, ignore=shutil.ignore_patterns("__pycache__"))
+    scripts = tmp_path / "scripts"
+    shutil.copytree(ROOT / "workflow" / "scripts", scripts)
+    return pkg, scripts
+
+
+def test_modules_follow_imports_including_those_inside_functions():
+    g = CodeGraph(ROOT / "afa")
+    features = g.job_modules(ROOT / "workflow/scripts/features.py")
+    assert {"afa.pvr.features", "afa.io.features", "afa.pvr.registry", "afa", "afa.io"} <= features
+    assert "afa.evaluation.evaluate" not in features and "afa.policy.train" not in features and "afa.sim.metaworld" not in features
+    # one pooling's jobs see that pooling's module and the shared ones, not the other poolings
+    train_ss = g.job_modules(ROOT / "workflow/scripts/train.py", "afa.policy.pooling.spatial_softmax")
+    assert {"afa.policy.train", "afa.policy.pooling", "afa.policy.pooling.base", "afa.policy.pooling.spatial_softmax"} <= train_ss
+    assert not {"afa.policy.pooling.afa", "afa.policy.pooling.token_learner", "afa.policy.pooling.global_feature"} & train_ss
+
+
+def test_hash_ignores_comments_formatting_and_docstrings_but_not_code(tmp_path):
+    pkg, scripts = _copy(tmp_path)
+    script = scripts / "evaluate.py"
+    before = code_hash(script, root=pkg)
+    target = pkg / "evaluate.py"
+    text = target.read_text()
+    target.write_text(
+        '"""Another docstring."""\n# a comment\n\n\n' + text.split('"""', 2)[2].lstrip("\n") + "\n\n# end\n"
+    )
+    assert code_hash(script, root=pkg) == before
+    target.write_text(text + "\nCHANGED = 1\n")
+    assert code_hash(script, root=pkg) != before
+    # a module the job does not import changes nothing
+    target.write_text(text)
+    (pkg / "train.py").write_text((pkg / "train.py").read_text() + "\nCHANGED = 1\n")
+    assert code_hash(script, root=pkg) == before
