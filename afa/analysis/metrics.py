@@ -83,6 +83,34 @@ def _domain_selections(domain: np.ndarray) -> list[tuple[str, np.ndarray]]:
     return sels + [("all", np.ones(len(domain), bool))]
 
 
+def _checked_policy(policy_path: str | os.PathLike | None, feats: Any, pooling: str) -> tuple[Any, int]:
+    """The trained policy and its seed, checked against the features and the pooling; ``(None, -1)`` if none."""
+    if policy_path is None:
+        return None, -1
+    from afa.policy import check_features_match, load_policy
+    from afa.policy.pooling import get_pooling
+
+    policy, pcfg = load_policy(policy_path)
+    check_features_match(pcfg, feats.pvr, int(feats.global_feat.shape[1]), feats.grid, feats.random_init,
+                         feats.attrs.get("weights_sha256"))  # fmt: skip
+    if get_pooling(pcfg["pooling"]).name != get_pooling(pooling).name:
+        raise ValueError(f"{policy_path} is a '{pcfg['pooling']}' policy, not '{pooling}'")
+    return policy, int(pcfg.get("seed", -1))
+
+
+def _write_frames_csv(
+    out_frames_csv: str | os.PathLike, fr: dict[str, Any], values: dict[str, np.ndarray]
+) -> None:
+    """The per-frame metrics table (one row per analysis frame), written atomically."""
+    import pandas as pd
+
+    per = pd.DataFrame({"domain": fr["domain"], "rollout": fr["rollout"], "step": fr["step"],
+                        **{k: values[k] for k in ("mass", "mass_robot", "mass_object", "mass_distractors", "entropy",
+                                                 "jaccard")}})  # fmt: skip
+    with atomic_path(out_frames_csv) as tmp:
+        per.to_csv(tmp, index=False)
+
+
 def attention_metrics(
     frames_path: str | os.PathLike,
     features_path: str | os.PathLike,
@@ -111,16 +139,7 @@ def attention_metrics(
     if len(feats) != len(fr["domain"]):
         raise ValueError(f"{features_path} has {len(feats)} frames, {frames_path} has {len(fr['domain'])}; "
                          "rebuild the features of these frames")  # fmt: skip
-    policy, seed = None, -1
-    if policy_path is not None:
-        from afa.policy import check_features_match, load_policy
-
-        policy, pcfg = load_policy(policy_path)
-        check_features_match(pcfg, feats.pvr, int(feats.global_feat.shape[1]), feats.grid, feats.random_init,
-                             feats.attrs.get("weights_sha256"))  # fmt: skip
-        if get_pooling(pcfg["pooling"]).name != get_pooling(pooling).name:
-            raise ValueError(f"{policy_path} is a '{pcfg['pooling']}' policy, not '{pooling}'")
-        seed = int(pcfg.get("seed", -1))
+    policy, seed = _checked_policy(policy_path, feats, pooling)
     base = {"pvr": feats.pvr, "label": display_label(feats.attrs.get("label", feats.pvr), feats.random_init),
             "random_init": feats.random_init, "pooling": pooling, "task": str(fr["attrs"]["task"]), "seed": seed}  # fmt: skip
     attn = frame_attention(feats, source, policy, fr["proprio"])
@@ -136,11 +155,5 @@ def attention_metrics(
         rows = [{**base, "domain": d, "n_frames": int(sel.sum()), "attention": source, "heads": int(attn.shape[1]),
                  "mask_source": ms.sam2 or ms.source, **_summary(values, sel), "note": ms.note} for d, sel in sels]  # fmt: skip
         if out_frames_csv is not None:
-            import pandas as pd
-
-            per = pd.DataFrame({"domain": fr["domain"], "rollout": fr["rollout"], "step": fr["step"],
-                                **{k: values[k] for k in ("mass", "mass_robot", "mass_object", "mass_distractors", "entropy",
-                                                         "jaccard")}})  # fmt: skip
-            with atomic_path(out_frames_csv) as tmp:
-                per.to_csv(tmp, index=False)
+            _write_frames_csv(out_frames_csv, fr, values)
     metrics_file.write_metrics(out_csv, rows)
