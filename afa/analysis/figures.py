@@ -206,6 +206,76 @@ def _attention_rows(feature_paths: Sequence[str | os.PathLike], pol: dict[tuple[
     return rows
 
 
+def _task_frames(
+    frames_paths: Sequence[str | os.PathLike], pol: dict[tuple[str, str], Any], task: str | None
+) -> tuple[str, dict[str, Any]]:
+    """The task of Fig. 1 (``task``, else the first frames file with an AFA policy) and its frames."""
+    by_task = {str(fr["attrs"]["task"]): fr for fr in (load_frames(p) for p in frames_paths)}
+    if not by_task:
+        raise ValueError("plot_attention: no frames file given")
+    if task is None:
+        task = next((t for t in by_task if any(k[1] == t for k in pol)), next(iter(by_task)))
+    if task not in by_task:
+        raise ValueError(f"plot_attention: no frames of task {task!r} among {sorted(by_task)}")
+    return task, by_task[task]
+
+
+def _columns(frames: dict[str, Any], task: str, domains: Sequence[str] | None, frames_per_domain: int,
+             with_fig1: bool) -> tuple[list[int], list[str]]:  # fmt: skip
+    """The frames of the columns and their titles: per domain, then the Fig. 1 pair (without, with distractors)."""
+    idx = _pick_frames(frames, domains, frames_per_domain)
+    if not idx:
+        raise ValueError(f"frames of {task} have no domain among {domains}")
+    titles = [f"{frames['domain'][i]} (rollout {frames['rollout'][i]}, step {frames['step'][i]})" for i in idx]
+    pair = fig1_pair(frames) if with_fig1 else None
+    if pair is not None:
+        idx += list(pair)
+        step = f"rollout {frames['rollout'][pair[0]]}, step {frames['step'][pair[0]]}"
+        titles += [f"Fig. 1: without distractors\n({step})", f"Fig. 1: with distractors\n({step})"]
+    return idx, titles
+
+
+def _attention_panel(ax: Any, image: np.ndarray, row: tuple[str, Any, Any, str], j: int, first: bool) -> None:
+    """One heatmap panel: the attention of one row on column ``j``'s frame, or why there is none."""
+    label, attn, grid, why = row
+    if attn is None:
+        ax.imshow(image, alpha=0.35)
+        ax.text(0.5, 0.5, why.replace(" (", "\n(").replace(" on ", "\non "), transform=ax.transAxes,
+                ha="center", va="center", fontsize=5.5, clip_on=True)  # fmt: skip
+    else:
+        heat = upsample_attention(attn[j].mean(0), grid, image.shape[:2], mode="bilinear")
+        ax.imshow(image.mean(-1), cmap="gray")
+        ax.imshow(heat / max(heat.max(), 1e-12), cmap="jet", alpha=0.55, vmin=0, vmax=1)
+    if first:
+        ax.set_ylabel(label.replace(" (random init)", "\n(random init)"), fontsize=6)
+
+
+def _draw_attention_panels(axes: Any, frames: dict[str, Any], idx: list[int], titles: list[str],
+                           rows: list[tuple[str, Any, Any, str]]) -> None:  # fmt: skip
+    """Fill the grid: the frame row, then one heatmap row per entry of ``rows``; distractors and object marked."""
+    from matplotlib.patches import Circle
+
+    dmask = frames.get("distractors")
+    images = frames["images"][idx]
+    W = images.shape[2]
+    for j, i in enumerate(idx):
+        x, y = frames["object_px"][i]
+        for r in range(1 + len(rows)):
+            ax = axes[r, j]
+            ax.set_xticks([]), ax.set_yticks([])
+            if r == 0:
+                ax.imshow(images[j])
+                ax.set_title(titles[j], fontsize=6.5)
+                if j == 0:
+                    ax.set_ylabel("frame", fontsize=7)
+            else:
+                _attention_panel(ax, images[j], rows[r - 1], j, j == 0)
+            if dmask is not None and dmask[i].any():
+                ax.contour(dmask[i].astype(float), levels=[0.5], colors="magenta", linewidths=0.7)
+            if np.isfinite(x) and np.isfinite(y):
+                ax.add_patch(Circle((x, y), radius=0.09 * W, fill=False, ec="lime", lw=1.3))
+
+
 def plot_attention(
     frames_paths: Sequence[str | os.PathLike],
     feature_paths: Sequence[str | os.PathLike],
@@ -241,59 +311,15 @@ def plot_attention(
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
-    from matplotlib.patches import Circle
 
     pol = _policy_index(list(policy_paths))
-    by_task = {str(fr["attrs"]["task"]): fr for fr in (load_frames(p) for p in frames_paths)}
-    if not by_task:
-        raise ValueError("plot_attention: no frames file given")
-    if task is None:
-        task = next((t for t in by_task if any(k[1] == t for k in pol)), next(iter(by_task)))
-    if task not in by_task:
-        raise ValueError(f"plot_attention: no frames of task {task!r} among {sorted(by_task)}")
-    frames = by_task[task]
-    idx = _pick_frames(frames, domains, frames_per_domain)
-    if not idx:
-        raise ValueError(f"frames of {task} have no domain among {domains}")
-    titles = [f"{frames['domain'][i]} (rollout {frames['rollout'][i]}, step {frames['step'][i]})" for i in idx]
-    pair = fig1_pair(frames) if with_fig1 else None
-    if pair is not None:
-        idx += list(pair)
-        step = f"rollout {frames['rollout'][pair[0]]}, step {frames['step'][pair[0]]}"
-        titles += [f"Fig. 1: without distractors\n({step})", f"Fig. 1: with distractors\n({step})"]
-    dmask = frames.get("distractors")
-    images = frames["images"][idx]
-    H, W = images.shape[1:3]
+    task, frames = _task_frames(frames_paths, pol, task)
+    idx, titles = _columns(frames, task, domains, frames_per_domain, with_fig1)
     rows = _attention_rows(list(feature_paths), pol, task, idx, frames["proprio"][idx])[: 2 * max_pvrs]
     n = len(idx)
     fig, axes = plt.subplots(1 + len(rows), n, figsize=(1.7 * n + 0.4, 1.7 * (1 + len(rows)) + 0.3),
                              squeeze=False, constrained_layout=True)  # fmt: skip
-    for j, i in enumerate(idx):
-        x, y = frames["object_px"][i]
-        for r in range(1 + len(rows)):
-            ax = axes[r, j]
-            ax.set_xticks([]), ax.set_yticks([])
-            if r == 0:
-                ax.imshow(images[j])
-                ax.set_title(titles[j], fontsize=6.5)
-                if j == 0:
-                    ax.set_ylabel("frame", fontsize=7)
-            else:
-                label, attn, grid, why = rows[r - 1]
-                if attn is None:
-                    ax.imshow(images[j], alpha=0.35)
-                    ax.text(0.5, 0.5, why.replace(" (", "\n(").replace(" on ", "\non "), transform=ax.transAxes,
-                            ha="center", va="center", fontsize=5.5, clip_on=True)  # fmt: skip
-                else:
-                    heat = upsample_attention(attn[j].mean(0), grid, (H, W), mode="bilinear")
-                    ax.imshow(images[j].mean(-1), cmap="gray")
-                    ax.imshow(heat / max(heat.max(), 1e-12), cmap="jet", alpha=0.55, vmin=0, vmax=1)
-                if j == 0:
-                    ax.set_ylabel(label.replace(" (random init)", "\n(random init)"), fontsize=6)
-            if dmask is not None and dmask[i].any():
-                ax.contour(dmask[i].astype(float), levels=[0.5], colors="magenta", linewidths=0.7)
-            if np.isfinite(x) and np.isfinite(y):
-                ax.add_patch(Circle((x, y), radius=0.09 * W, fill=False, ec="lime", lw=1.3))
+    _draw_attention_panels(axes, frames, idx, titles, rows)
     fig.suptitle(f"Fig. 1 (simulation), {task}: PVR attention (CLS, last layer) vs PVR + AFA (query, mean over heads)\n"
                  "object of interest circled green, distractors outlined magenta", fontsize=7)  # fmt: skip
     with atomic_path(out_pdf) as tmp:
