@@ -28,6 +28,7 @@ FLOORS = {
     "afa.analysis": 2,
     "afa.report": 2,
     "afa.robots": 2,
+    "afa.doctor": 3,
 }
 MAX_MODULE_LINES = 400
 MAX_FUNCTION_LINES = 60
