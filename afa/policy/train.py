@@ -322,6 +322,27 @@ def _probe(features_path: str | os.PathLike, pooling: str, pooling_params: dict[
     return probe
 
 
+def _checkpoint_config(res: SeedResult, data: TrainData, val: TrainData | None, cfg: TrainConfig, pvr: str,
+                       task: str, action_norm: str) -> dict[str, Any]:  # fmt: skip
+    """The config a seed's checkpoint records: inputs, training settings, data sizes, final losses, versions."""
+    last = res.curve[-1]
+    config = {
+        "pvr": pvr, "task": task, "seed": res.seed, "feature_tokens": data.num_tokens,
+        "features_attrs": {k: data.attrs[k] for k in features_file.CHECKPOINT_ATTRS if k in data.attrs},
+        "train": {**asdict(cfg), "hidden": list(cfg.hidden)},
+        "train_frames": int(len(data.actions)), "train_episodes": int(len(np.unique(data.episode))),
+        "val_frames": int(len(val.actions)) if val is not None else 0,
+        "val_episodes": int(len(np.unique(val.episode))) if val is not None else 0,
+        "final_train_loss": last["train_loss"], "final_val_loss": last["val_loss"],
+        "afa_version": afa.__version__, "torch_version": str(torch.__version__),
+    }  # fmt: skip
+    if action_norm != "none":
+        config["action_norm"] = action_norm
+    if "lerobot" in data.demos_attrs:  # a dataset imported from LeRobot: what deployment needs
+        config["lerobot"] = json.loads(data.demos_attrs["lerobot"])
+    return config
+
+
 def train_policies(
     features_path: str | os.PathLike,
     demos_path: str | os.PathLike,
@@ -372,27 +393,7 @@ def train_policies(
     configs = []
     for res, out in zip(results, out_dirs):
         out = Path(out)
-        last = res.curve[-1]
-        config = {
-            "pvr": pvr,
-            "task": task,
-            "seed": res.seed,
-            "feature_tokens": data.num_tokens,
-            "features_attrs": {k: data.attrs[k] for k in features_file.CHECKPOINT_ATTRS if k in data.attrs},
-            "train": {**asdict(cfg), "hidden": list(cfg.hidden)},
-            "train_frames": int(len(data.actions)),
-            "train_episodes": int(len(np.unique(data.episode))),
-            "val_frames": int(len(val.actions)) if val is not None else 0,
-            "val_episodes": int(len(np.unique(val.episode))) if val is not None else 0,
-            "final_train_loss": last["train_loss"],
-            "final_val_loss": last["val_loss"],
-            "afa_version": afa.__version__,
-            "torch_version": str(torch.__version__),
-        }
-        if action_norm != "none":
-            config["action_norm"] = action_norm
-        if "lerobot" in data.demos_attrs:  # a dataset imported from LeRobot: what deployment needs
-            config["lerobot"] = json.loads(data.demos_attrs["lerobot"])
+        config = _checkpoint_config(res, data, val, cfg, pvr, task, action_norm)
         _write_curve(out, res.curve, f"{pvr} / {pooling} / {task} / seed {res.seed}")
         save_policy(out / "policy.pt", res.policy, config)  # last: its presence means the job finished
         configs.append({**config, **res.policy.model_config()})
