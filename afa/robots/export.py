@@ -72,16 +72,13 @@ def export_demos(
     """
     from lerobot.configs.video import RGBEncoderConfig
     from lerobot.datasets.lerobot_dataset import LeRobotDataset
-    from tqdm.auto import tqdm
 
     demos_path = require_file(demos_path, "the `demos` rule (afa.sim.demos.generate_demos)")
     out_dir = Path(out_dir)
     encoder = {k: v for k, v in (("preset", preset), ("crf", crf)) if v is not None}
     t0 = time.perf_counter()
     with demos_file.open_demos(demos_path) as f:
-        for key in ("images", "proprio", "actions", "episode"):
-            if key not in f:
-                raise ValueError(f"{demos_path} has no dataset {key!r}; is it a demos file?")
+        _check_demos(f, demos_path)
         attrs = plain_attrs(f.attrs)
         task = str(attrs.get("task") or demos_path.stem)
         repo_id = repo_id or f"afa/{task}"
@@ -90,31 +87,17 @@ def export_demos(
         P, A = f["proprio"].shape[1], f["actions"].shape[1]
         proprio, actions, episode = f["proprio"][:], f["actions"][:], f["episode"][:]
         masks = f["masks"] if "masks" in f else None
-        features = {
-            IMAGE_KEY: {"dtype": "video", "shape": (H, W, 3), "names": ["height", "width", "channels"]},
-            "observation.state": {"dtype": "float32", "shape": (P,),
-                                  "names": list(STATE_NAMES) if P == 4 else [f"state_{i}" for i in range(P)]},
-            "action": {"dtype": "float32", "shape": (A,),
-                       "names": list(ACTION_NAMES) if A == 4 else [f"action_{i}" for i in range(A)]},
-        }
-        out_dir.parent.mkdir(parents=True, exist_ok=True)
-        tmp = Path(tempfile.mkdtemp(prefix=f".{out_dir.name}.", suffix=".tmp", dir=out_dir.parent))
-        tmp.rmdir()  # LeRobot creates the root itself
+        features = _lerobot_features(H, W, P, A)
+        tmp = _temporary_root(out_dir)
         try:
             ds = LeRobotDataset.create(repo_id, fps=int(fps), features=features, root=tmp, robot_type="sawyer",
                                        use_videos=True, rgb_encoder=RGBEncoderConfig(**encoder))
-            starts = np.flatnonzero(np.r_[True, episode[1:] != episode[:-1]])
-            bounds = list(zip(starts, [*starts[1:], n]))
-            for s, e in tqdm(bounds, desc=f"export {task}", unit="episode", disable=not progress):
-                for i in range(s, e):
-                    ds.add_frame({IMAGE_KEY: images[i], "observation.state": proprio[i],
-                                  "action": actions[i], "task": task})
-                ds.save_episode()
+            bounds = _episode_bounds(episode, n)
+            _add_episodes(ds, bounds, images, proprio, actions, task, progress)
             ds.finalize()
             if masks is not None:
                 _write_masks(tmp / MASKS_FILE, masks, bounds, attrs)
-            with open(tmp / "meta" / "afa_source.json", "w") as fh:
-                json.dump({"demos": str(demos_path), "attrs": attrs}, fh, sort_keys=True, indent=1, default=str)
+            _write_source(tmp, demos_path, attrs)
             if out_dir.exists():
                 shutil.rmtree(out_dir)
             os.replace(tmp, out_dir)
@@ -125,6 +108,56 @@ def export_demos(
              "seconds": round(time.perf_counter() - t0, 2)}
     log.info("export %s", stats)
     return stats
+
+
+def _check_demos(f: Any, demos_path: Path) -> None:
+    """Fail with the file name unless ``f`` holds the datasets of a demos file."""
+    for key in ("images", "proprio", "actions", "episode"):
+        if key not in f:
+            raise ValueError(f"{demos_path} has no dataset {key!r}; is it a demos file?")
+
+
+def _temporary_root(out_dir: Path) -> Path:
+    """A free name beside ``out_dir`` for the dataset being written (renamed onto ``out_dir`` at the end)."""
+    out_dir.parent.mkdir(parents=True, exist_ok=True)
+    tmp = Path(tempfile.mkdtemp(prefix=f".{out_dir.name}.", suffix=".tmp", dir=out_dir.parent))
+    tmp.rmdir()  # LeRobot creates the root itself
+    return tmp
+
+
+def _write_source(root: Path, demos_path: Path, attrs: dict[str, Any]) -> None:
+    """``meta/afa_source.json``: the demos file the dataset came from and its attributes."""
+    with open(root / "meta" / "afa_source.json", "w") as fh:
+        json.dump({"demos": str(demos_path), "attrs": attrs}, fh, sort_keys=True, indent=1, default=str)
+
+
+def _lerobot_features(H: int, W: int, P: int, A: int) -> dict[str, Any]:
+    """LeRobot's feature spec of the dataset: the camera as video, the proprioception and the action."""
+    return {
+        IMAGE_KEY: {"dtype": "video", "shape": (H, W, 3), "names": ["height", "width", "channels"]},
+        "observation.state": {"dtype": "float32", "shape": (P,),
+                              "names": list(STATE_NAMES) if P == 4 else [f"state_{i}" for i in range(P)]},
+        "action": {"dtype": "float32", "shape": (A,),
+                   "names": list(ACTION_NAMES) if A == 4 else [f"action_{i}" for i in range(A)]},
+    }  # fmt: skip
+
+
+def _episode_bounds(episode: np.ndarray, n: int) -> list[tuple[int, int]]:
+    """(start, end) frame of every episode: the runs of equal ``episode`` ids, in file order."""
+    starts = np.flatnonzero(np.r_[True, episode[1:] != episode[:-1]])
+    return list(zip(starts, [*starts[1:], n]))
+
+
+def _add_episodes(ds: Any, bounds: list[tuple[int, int]], images: Any, proprio: np.ndarray, actions: np.ndarray,
+                  task: str, progress: bool) -> None:  # fmt: skip
+    """Every frame through LeRobot's ``add_frame``, one ``save_episode`` per episode."""
+    from tqdm.auto import tqdm
+
+    for s, e in tqdm(bounds, desc=f"export {task}", unit="episode", disable=not progress):
+        for i in range(s, e):
+            ds.add_frame({IMAGE_KEY: images[i], "observation.state": proprio[i],
+                          "action": actions[i], "task": task})  # fmt: skip
+        ds.save_episode()
 
 
 def _write_masks(path: Path, masks: Any, bounds: list[tuple[int, int]], attrs: dict[str, Any]) -> None:
