@@ -91,7 +91,9 @@ def test_correlation_matches_scipy(method):
     out = stats.correlation(x, y, method=method, reps=2000, seed=0)
     ref = sps.pearsonr(x, y) if method == "pearson" else sps.spearmanr(x, y)
     assert out["rho"] == pytest.approx(ref.statistic)
-    assert out["p"] == pytest.approx(ref.pvalue)
+    # 40 points: a Monte Carlo permutation test, close to scipy's large-sample p-value
+    assert out["p_method"] == "monte carlo, 100000 orderings"
+    assert abs(out["p"] - ref.pvalue) < 4 * out["p_mc_se"] + 0.1 * ref.pvalue + 1e-4
     assert out["lo"] < out["rho"] < out["hi"]
     assert out["n"] == 40
     # independent bootstrap with a loop over replicates and scipy's coefficient
@@ -108,8 +110,146 @@ def test_correlation_matches_scipy(method):
 
 def test_correlation_bad_input():
     with pytest.raises(ValueError, match="method"):
-        stats.correlation([1, 2, 3], [1, 2, 3], method="kendall")
+        stats.correlation([1, 2, 3], [1, 2, 3], method="kendal")
     with pytest.raises(ValueError, match="same length"):
         stats.correlation([1, 2, 3], [1, 2])
     out = stats.correlation([1, 1, 1, 1], [1, 2, 3, 4])
     assert np.isnan(out["rho"])
+
+
+# --------------------------------------------------------------------------------------------------
+# issue 20: statistics that hold at small n
+# --------------------------------------------------------------------------------------------------
+def test_spearman_n3_exact_p_is_one_third():
+    # finding 1: scipy's t-approximation gave p = 0 for rho = 1 at n = 3. By hand: of the 3! = 6 orderings
+    # of y, rho = +1 for one and -1 for one, so P(|rho| >= 1) = 2/6.
+    out = stats.correlation([1.0, 2.0, 3.0], [10.0, 20.0, 30.0], method="spearman")
+    assert out["rho"] == pytest.approx(1.0)
+    assert out["p"] == pytest.approx(1 / 3)
+    assert out["p_method"] == "exact"
+
+
+@pytest.mark.parametrize("n", [3, 4])
+def test_spearman_never_significant_at_n_le_4(n):
+    x = np.arange(n, dtype=float)
+    assert stats.correlation(x, x, method="spearman")["p"] >= 2 / 24 > 0.05
+    assert np.isnan(stats.critical_value(n, "spearman"))
+
+
+def test_exact_p_by_hand_enumeration_n4():
+    # every ordering of y, coefficient from scipy, counted by a plain loop
+    from itertools import permutations
+
+    x = np.array([0.3, 1.1, 2.0, 2.4])
+    y = np.array([1.0, 0.5, 3.0, 2.0])
+    for method, f in (("pearson", sps.pearsonr), ("spearman", sps.spearmanr), ("kendall", sps.kendalltau)):
+        r = f(x, y).statistic
+        hits = [abs(f(x, y[list(p)]).statistic) >= abs(r) - 1e-12 for p in permutations(range(4))]
+        assert stats.permutation_test(x, y, method)["p"] == pytest.approx(np.mean(hits)), method
+
+
+@pytest.mark.parametrize("method", ["pearson", "spearman", "kendall"])
+def test_exact_p_matches_scipy_permutation_test(method):
+    rng = np.random.default_rng(11)
+    x, y = rng.normal(size=6), rng.normal(size=6)
+    f = {"pearson": sps.pearsonr, "spearman": sps.spearmanr, "kendall": sps.kendalltau}[method]
+    # |r| with alternative "greater": scipy's "two-sided" doubles the smaller tail instead
+    ref = sps.permutation_test((y,), lambda a: abs(f(x, a).statistic), permutation_type="pairings",
+                               n_resamples=np.inf, alternative="greater")  # fmt: skip
+    assert stats.permutation_test(x, y, method)["p"] == pytest.approx(ref.pvalue)
+
+
+def test_monte_carlo_permutation_reports_its_error_and_is_seeded():
+    rng = np.random.default_rng(3)
+    x = rng.normal(size=12)
+    y = 0.5 * x + rng.normal(size=12)
+    a = stats.permutation_test(x, y, "spearman", reps=5000, seed=1)
+    assert a == stats.permutation_test(x, y, "spearman", reps=5000, seed=1)
+    assert a != stats.permutation_test(x, y, "spearman", reps=5000, seed=2)
+    assert a["p_method"] == "monte carlo, 5000 orderings"
+    assert a["p_mc_se"] == pytest.approx(np.sqrt(a["p"] * (1 - a["p"]) / 5000))
+    ref = sps.permutation_test((y,), lambda v: abs(sps.spearmanr(x, v).statistic), permutation_type="pairings",
+                               n_resamples=2000, alternative="greater", rng=np.random.default_rng(9)).pvalue  # fmt: skip
+    ref_se = np.sqrt(ref * (1 - ref) / 2000)
+    assert abs(a["p"] - ref) < 4 * np.hypot(a["p_mc_se"], ref_se) + 1e-3
+
+
+# Published two-sided alpha = 0.05 critical values (Zar, Biostatistical Analysis, Tables B.17 and B.20;
+# Kendall: the standard exact table). Pearson n = 7 is the t-test threshold 0.754 the old code gave Spearman.
+@pytest.mark.parametrize(
+    "method, table",
+    [
+        ("spearman", {5: 1.0, 6: 0.886, 7: 0.786, 8: 0.738, 9: 0.700}),
+        ("kendall", {5: 1.0, 6: 0.867, 7: 0.714, 8: 0.643, 9: 0.556}),
+        ("pearson", {5: 0.878, 6: 0.811, 7: 0.754, 8: 0.707, 9: 0.666, 10: 0.632}),
+    ],
+)
+def test_critical_values_match_published_tables(method, table):
+    for n, c in table.items():
+        assert stats.critical_value(n, method) == pytest.approx(c, abs=5e-4), (method, n)
+
+
+def test_spearman_critical_by_hand_enumeration_n7():
+    # the smallest |rho| whose exact two-sided tail is <= 0.05, counted over all 5040 orderings
+    from itertools import permutations
+
+    # rho = 1 - 6 sum d^2 / (n (n^2 - 1)) for untied ranks, over all 5040 orderings
+    base = np.arange(7)
+    rhos = np.array([1 - 6 * np.sum((base - np.array(p)) ** 2) / (7 * 48) for p in permutations(range(7))])
+    cands = sorted({round(abs(r), 10) for r in rhos})
+    crit = min(c for c in cands if np.mean(np.abs(rhos) >= c - 1e-9) <= 0.05)
+    assert stats.critical_value(7, "spearman") == pytest.approx(crit)
+    assert crit == pytest.approx(0.786, abs=5e-4)
+
+
+def test_spearman_critical_above_exact_range_is_monte_carlo_close_to_table():
+    assert stats.critical_value(10, "spearman") == pytest.approx(0.648, abs=0.013)
+    assert stats.critical_value(12, "spearman") == pytest.approx(0.587, abs=0.013)
+
+
+def test_no_correlation_interval_below_six_points():
+    # finding 2: the pair bootstrap of 3 points gave Pearson 0.74 with CI [0.74, 1.00] while p = 0.47.
+    x, y = [0.1, 0.5, 0.9], [0.2, 0.9, 0.6]
+    out = stats.correlation(x, y, "pearson")
+    assert np.isnan(out["lo"]) and np.isnan(out["hi"])
+    assert out["ci_method"].startswith("none: n = 3 < 6")
+    out6 = stats.correlation(np.arange(6.0), [0.0, 2.0, 1.0, 3.0, 5.0, 4.0], "spearman")
+    assert out6["ci_method"] == stats.CORRELATION_CI_METHOD
+    assert out6["lo"] <= out6["rho"] <= out6["hi"]
+
+
+def test_task_iqm_is_per_task_then_averaged():
+    # finding 4: the pooled IQM trims whole tasks. Two tasks always fail, one always succeeds (4 seeds):
+    # pooled, trimming 3 of the 8 zeros and 3 of the 4 ones leaves 5 zeros and 1 one (1/6); per task,
+    # averaged across tasks (the paper's), it is (0 + 0 + 1) / 3.
+    m = np.array([[0.0, 0.0, 1.0]] * 4)
+    per_task = np.mean([sps.trim_mean(m[:, j], 0.25) for j in range(3)])
+    assert stats.task_iqm(m) == pytest.approx(per_task) == pytest.approx(1 / 3)
+    assert stats.iqm(m) == pytest.approx(1 / 6)
+    m = m + np.linspace(0, 0.1, 4)[:, None] * [1, 2, -1]
+    lo, hi = stats.stratified_bootstrap_ci(m, stat=stats.task_iqm, reps=300, seed=0)
+    ref = stats.stratified_bootstrap_ci(m, stat=lambda a: stats.task_iqm(a) + 0.0, reps=300, seed=0)  # unvectorised
+    assert (lo, hi) == pytest.approx(ref)
+
+
+def test_degenerate_interval_is_flagged():
+    # finding 2: two seeds that agree give [25.0, 25.0]; it must say so, not read as certainty.
+    m = np.full((2, 3), 0.25)
+    lo, hi = stats.stratified_bootstrap_ci(m, reps=200, seed=0)
+    assert lo == hi == 0.25
+    flag = stats.interval_flag(2, lo, hi)
+    assert "degenerate" in flag and "2 seeds" in flag
+    assert stats.interval_flag(5, 0.2, 0.4) == ""
+
+
+def test_paired_bootstrap_with_task_iqm_uses_the_same_draws():
+    rng = np.random.default_rng(0)
+    a, b = rng.uniform(size=(5, 4)), rng.uniform(size=(5, 4))
+    r_mean = stats.paired_bootstrap([a], [b], reps=400, seed=2)
+    r_iqm = stats.paired_bootstrap([a], [b], reps=400, seed=2, stat=stats.task_iqm)
+    assert r_iqm["treated"] == pytest.approx(stats.task_iqm(a))
+    assert r_iqm["diff"] == pytest.approx(stats.task_iqm(a) - stats.task_iqm(b))
+    assert r_mean["treated"] == pytest.approx(a.mean())
+    # same draws: with identical sides both statistics give a zero-width difference interval
+    same = stats.paired_bootstrap([a], [a], reps=100, seed=2, stat=stats.task_iqm)
+    assert same["ci_low"] == same["ci_high"] == 0.0
