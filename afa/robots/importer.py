@@ -59,7 +59,6 @@ def import_split(ds: RealDataset, split: str, out_path: str | os.PathLike, progr
         ValueError: the split has no episodes, or a frame's state/action is not finite.
     """
     import h5py
-    from tqdm.auto import tqdm
 
     facts = check_source(ds)
     episodes = sorted(ds.episodes(split))
@@ -75,54 +74,76 @@ def import_split(ds: RealDataset, split: str, out_path: str | os.PathLike, progr
         if ds.masks:
             masks_src = h5py.File(ds.path / MASKS_FILE, "r")
         img_ds, mask_ds = demos_file.create_image_datasets(f, n, (H, W), masks=masks_src is not None)
-        proprio = np.empty((n, P), np.float32)
-        actions = np.empty((n, A), np.float32)
-        episode = np.empty(n, np.int32)
-        step = np.empty(n, np.int32)
-        source_index = np.empty(n, np.int64)
-        local = {e: i for i, e in enumerate(episodes)}
-        for i in tqdm(range(n), desc=f"import {ds.name}/{split}", unit="frame", disable=not progress):
-            item = src[i]
-            img = _hwc_uint8(item[ds.camera])
-            if img.shape != (H, W, 3):
-                raise ValueError(f"{ds.name}: frame {i} of {ds.camera!r} is {img.shape}, info.json says {(H, W, 3)}")
-            img_ds[i] = img
-            proprio[i] = np.asarray(item[ds.state_key], dtype=np.float32)
-            actions[i] = np.asarray(item[ds.action_key], dtype=np.float32)
-            ep = int(item["episode_index"])
-            episode[i] = local[ep]
-            step[i] = int(item["frame_index"])
-            source_index[i] = int(item["index"])
-        for name, arr in (("proprio", proprio), ("actions", actions)):
-            bad = ~np.isfinite(arr).all(axis=1)
-            if bad.any():
-                j = int(np.flatnonzero(bad)[0])
-                raise ValueError(f"{ds.name}: {name} of frame {j} (episode {episodes[episode[j]]}) is not finite")
+        proprio, actions, episode, step, source_index = _read_frames(src, ds, split, episodes, img_ds,
+                                                                     (H, W, P, A), progress)  # fmt: skip
+        _check_finite(ds, episodes, episode, proprio, actions)
         if mask_ds is not None:
             _copy_masks(masks_src, mask_ds, source_index, (H, W))
             masks_src.close()
         demos_file.write_frame_arrays(f, proprio, actions, episode, step,
                                       {"source_index": np.asarray(episodes, np.int64)})  # fmt: skip
-        record = {**facts, "name": ds.name, "split": split, "episodes": episodes, "entry": ds.to_dict()}
-        f.attrs.update(
-            {
-                "task": ds.name,
-                "source": "lerobot",
-                "split": split,
-                "camera": ds.camera,
-                "image_size": np.asarray([H, W], np.int64),
-                "n_episodes": len(episodes),
-                "fps": facts["fps"],
-                "lerobot": json.dumps(record, sort_keys=True),
-                "afa_version": afa.__version__,
-            }
-        )
+        f.attrs.update(_split_attrs(ds, split, episodes, facts))
         if masks_src is not None:
             f.attrs["mask_labels"] = demos_file.mask_labels_json()
     stats = {"name": ds.name, "split": split, "n_episodes": len(episodes), "n_frames": n,
              "seconds": round(time.perf_counter() - t0, 2)}
     log.info("import %s", stats)
     return stats
+
+
+def _read_frames(src: Any, ds: RealDataset, split: str, episodes: list[int], img_ds: Any,
+                 dims: tuple[int, int, int, int], progress: bool) -> tuple[np.ndarray, ...]:  # fmt: skip
+    """Every frame of ``src``: its image into ``img_ds``; (proprio, actions, episode, step, source_index)."""
+    from tqdm.auto import tqdm
+
+    n = len(src)
+    H, W, P, A = dims
+    proprio = np.empty((n, P), np.float32)
+    actions = np.empty((n, A), np.float32)
+    episode = np.empty(n, np.int32)
+    step = np.empty(n, np.int32)
+    source_index = np.empty(n, np.int64)
+    local = {e: i for i, e in enumerate(episodes)}
+    for i in tqdm(range(n), desc=f"import {ds.name}/{split}", unit="frame", disable=not progress):
+        item = src[i]
+        img = _hwc_uint8(item[ds.camera])
+        if img.shape != (H, W, 3):
+            raise ValueError(f"{ds.name}: frame {i} of {ds.camera!r} is {img.shape}, info.json says {(H, W, 3)}")
+        img_ds[i] = img
+        proprio[i] = np.asarray(item[ds.state_key], dtype=np.float32)
+        actions[i] = np.asarray(item[ds.action_key], dtype=np.float32)
+        ep = int(item["episode_index"])
+        episode[i] = local[ep]
+        step[i] = int(item["frame_index"])
+        source_index[i] = int(item["index"])
+    return proprio, actions, episode, step, source_index
+
+
+def _check_finite(ds: RealDataset, episodes: list[int], episode: np.ndarray, proprio: np.ndarray,
+                  actions: np.ndarray) -> None:  # fmt: skip
+    """Fail naming the first frame (and its LeRobot episode) whose state or action is not finite."""
+    for name, arr in (("proprio", proprio), ("actions", actions)):
+        bad = ~np.isfinite(arr).all(axis=1)
+        if bad.any():
+            j = int(np.flatnonzero(bad)[0])
+            raise ValueError(f"{ds.name}: {name} of frame {j} (episode {episodes[episode[j]]}) is not finite")
+
+
+def _split_attrs(ds: RealDataset, split: str, episodes: list[int], facts: dict[str, Any]) -> dict[str, Any]:
+    """The demos file's attributes; ``lerobot`` records the dataset, keys, names, fps and split."""
+    H, W, _ = facts["image_shape"]
+    record = {**facts, "name": ds.name, "split": split, "episodes": episodes, "entry": ds.to_dict()}
+    return {
+        "task": ds.name,
+        "source": "lerobot",
+        "split": split,
+        "camera": ds.camera,
+        "image_size": np.asarray([H, W], np.int64),
+        "n_episodes": len(episodes),
+        "fps": facts["fps"],
+        "lerobot": json.dumps(record, sort_keys=True),
+        "afa_version": afa.__version__,
+    }
 
 
 def _copy_masks(src: Any, dst: Any, source_index: np.ndarray, hw: tuple[int, int]) -> None:
