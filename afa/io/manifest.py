@@ -29,6 +29,10 @@ class WeightEntry:
         package: import name of a PyPI package that ships the file (then ``file`` is relative to it).
         source: where the weights come from, in words (paper / repository / release page).
         layout: the publisher's key layout, in words.
+        drop: regular expressions (``re.search``) of the checkpoint keys the key map may drop; a
+            dropped key matching none stops the load (``afa.pvr.keymaps.check_drops``).
+        drop_zero: patterns of keys dropped only because they hold zeros (checked on every load).
+        normalisation: ``{mean, std, source}`` where the publisher's normalisation is recorded here.
     """
 
     name: str
@@ -39,6 +43,9 @@ class WeightEntry:
     package: str | None = None
     source: str = ""
     layout: str = ""
+    drop: tuple[str, ...] = ()
+    drop_zero: tuple[str, ...] = ()
+    normalisation: dict | None = None
 
     def origin(self) -> str:
         if self.package:
@@ -59,6 +66,9 @@ def _manifest_cached(path: str, stamp: tuple[int, int]) -> dict[str, WeightEntry
         unknown = set(d) - fields
         if unknown:
             raise ValueError(f"{path}: entry {name!r} has unknown keys {sorted(unknown)}; allowed {sorted(fields)}")
+        for key in ("drop", "drop_zero"):
+            if key in d:
+                d = {**d, key: tuple(d[key] or ())}
         out[name] = WeightEntry(name=name, **d)
     return out
 

@@ -47,7 +47,7 @@ class Preprocessing:
     - ``resize_short=N``: torchvision ``Resize(N)`` (shorter side to N, the longer one scaled and
       truncated) then ``CenterCrop(size)``, as the publisher's evaluation transform does, applied
       ``always`` or only when the input is not already ``size`` (``resize_when="size_differs"``,
-      R3M's and VIP's own rule).
+      VIP's own rule; R3M's forward never resizes, and the zoo applies VIP's rule to its non-224 input).
 
     Attributes:
         size: (height, width) the network gets.

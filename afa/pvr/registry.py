@@ -98,22 +98,24 @@ def create_pvr(
     Raises:
         KeyError: unknown name (lists the known ones).
         MissingWeightsError: the weight file is absent (names the file, its source and destination).
-        ChecksumError: the file's sha256 differs from the manifest's (gives both).
+        ChecksumError: the file's sha256 differs from the manifest's or the lock's (gives both and the fix).
+        KeyMapError: keys missing, left over, or dropped without a manifest `drop` pattern (names them).
+
+    The first load of a file that neither the manifest nor the lock knows records it in the lock.
     """
     spec = get_spec(name)
     random_init = spec.random_init or not pretrained
     sha = None
     sd = None
     if not random_init:
-        entry = W.manifest_entry(name, manifest)
-        path = W.resolve_weights(entry, weights_dir)  # raises before any work
-        sha = W.verify_file(path, entry.sha256, names=(entry.file,), package=entry.package)
-        sd = W.read_state_dict(path)
+        sd, sha, entry = W.load_checkpoint(name, weights_dir, manifest)  # verified against manifest / lock
     model = spec.build()
     if sd is not None:
         assert spec.key_map is not None, f"{name}: pretrained entry without key_map"
         target = model.net if isinstance(model, ScaledInput) else model
-        W.load_into(target, spec.key_map(sd, target), name)
+        mapped = spec.key_map(sd, target)
+        W.check_drops(mapped, name, entry.drop, entry.drop_zero)  # every dropped key is listed
+        W.load_into(target, mapped, name)
         log.info("%s: loaded weights (sha256 %s)", name, sha)
     return _wrap(spec, model, random_init, sha).to(device)
 
@@ -125,7 +127,9 @@ def zoo_table_markdown(weights_dir: str | os.PathLike | None = None) -> str:
     (e.g. DINOv3) and which are random-weight controls.
 
     Args:
-        weights_dir: if given, adds a column saying whether each weight file is present there.
+        weights_dir: if given, adds a column with each entry's weights lock state there: "locked"
+            (sha256 in the lock, or in the manifest for PyPI weights), "unlocked" (file present, not yet
+            in the lock), "absent" (no file), "random init".
     """
     cols = ["PVR", "name", "in paper", "architecture", "objective", "data", "robotics", "source", "licence",
             "tokens", "input"]
@@ -138,7 +142,6 @@ def zoo_table_markdown(weights_dir: str | os.PathLike | None = None) -> str:
         cells = [label, f"`{name}`", s.in_paper, s.arch, s.objective, s.data, "yes" if s.robotics else "no",
                  s.source, s.licence, s.tokens, s.prep.describe_geometry()]
         if weights_dir is not None:
-            present = weights_present(name, weights_dir)
-            cells.append("random init" if present is None else "present" if present else "missing")
+            cells.append("random init" if s.random_init else W.lock_state(name, weights_dir))
         rows.append("| " + " | ".join(c.replace("|", "/") for c in cells) + " |")
     return "\n".join(rows) + "\n"

@@ -37,6 +37,8 @@ class PVRSpec:
         tokens: the token layout, in words.
         addition: not one of the paper's 14 simulation PVRs (Table I), e.g. DINOv3, which the paper
             uses only on the real robot; shown as such in the zoo table.
+        adapt: applied to the timm model after it is built (seeded alike), where the publisher's forward
+            differs from timm's (DINOv2's position interpolation: ``afa.pvr.dinov2``).
     """
 
     name: str
@@ -56,6 +58,7 @@ class PVRSpec:
     scaled_input: bool = False
     tokens: str = ""
     addition: bool = False
+    adapt: Callable[[nn.Module], nn.Module] | None = None
 
     @property
     def in_paper(self) -> str:
@@ -73,6 +76,8 @@ class PVRSpec:
         with torch.random.fork_rng(devices=[]):
             torch.manual_seed(stable_hash("pvr", self.name))
             net = timm.create_model(self.timm_name, pretrained=False, **self.timm_kwargs)
+            if self.adapt is not None:
+                net = self.adapt(net)
         return ScaledInput(net, self.prep.scale_rule) if self.scaled_input else net
 
 

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import copy
+import dataclasses
 import functools
 
 import pytest
@@ -52,3 +53,21 @@ def built():
 def image():
     g = torch.Generator().manual_seed(0)
     return torch.randint(0, 256, (1, 224, 224, 3), dtype=torch.uint8, generator=g)
+
+
+@pytest.fixture
+def shallow(monkeypatch):
+    """``shallow(name)``: make the entry build 2 blocks instead of 12 (ViT-B builds are slow on 2 cores).
+
+    Key names, shapes, prefix tokens and the checkpoint filters are those of the full model; only the
+    number of ``blocks.N`` entries differs. Returns the entry's PVR with random weights.
+    """
+    from afa.pvr import registry
+
+    def fn(name):
+        spec = registry.get_spec(name)
+        spec = dataclasses.replace(spec, timm_kwargs={**spec.timm_kwargs, "depth": 2})
+        monkeypatch.setitem(registry._REGISTRY, name, spec)
+        return registry._wrap(spec, spec.build(), True, None)
+
+    return fn

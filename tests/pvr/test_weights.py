@@ -8,8 +8,8 @@ that they differ from anything the loader could build on its own.
 from __future__ import annotations
 
 import argparse
-import dataclasses
 import re
+import warnings
 
 import pytest
 import torch
@@ -18,7 +18,7 @@ from safetensors.torch import save_file
 
 from afa.pvr import ChecksumError, MissingWeightsError, UnsafeCheckpointError, create_pvr
 from afa.pvr.base import ScaledInput
-from afa.pvr.weights import load_manifest, name_sha256_prefix, read_state_dict, sha256_file
+from afa.pvr.weights import load_manifest, lock_state, name_sha256_prefix, read_state_dict, sha256_file
 
 R50 = ("mocov2", "densecl", "swav", "vicregl", "vfs", "vip", "r3m")
 VITS = ("mae", "vc1", "dino", "ibot", "dinov2", "vit", "clip", "dinov3")
@@ -122,36 +122,23 @@ def publisher_checkpoint(name: str, sd: dict[str, torch.Tensor]):
     raise AssertionError(name)
 
 
+def _entry_dict(name: str) -> dict:
+    """The manifest entry of ``name`` as YAML-ready data (to write a test manifest around another file)."""
+    return {k: list(v) if isinstance(v, tuple) else v for k, v in vars(load_manifest()[name]).items() if k != "name"}
+
+
 def _write(tmp_path, name, obj, suffix, sha="computed"):
     path = tmp_path / f"{name}_ckpt{suffix}"
     if suffix == ".safetensors":
         save_file(obj, str(path))
     else:
         torch.save(obj, path)
-    entry = {k: v for k, v in vars(load_manifest()[name]).items() if k != "name"}
+    entry = _entry_dict(name)
     digest = sha256_file(path)
     entry.update(file=path.name, sha256=digest if sha == "computed" else sha)
     manifest = tmp_path / f"manifest_{name}.yaml"
     manifest.write_text(yaml.safe_dump({name: entry}))
     return path, manifest, digest
-
-
-@pytest.fixture
-def shallow(monkeypatch):
-    """``shallow(name)``: make the entry build 2 blocks instead of 12 (ViT-B builds are slow on 2 cores).
-
-    Key names, shapes, prefix tokens and the checkpoint filters are those of the full model; only the
-    number of ``blocks.N`` entries differs. Returns the entry's PVR with random weights.
-    """
-    from afa.pvr import registry
-
-    def fn(name):
-        spec = registry.get_spec(name)
-        spec = dataclasses.replace(spec, timm_kwargs={**spec.timm_kwargs, "depth": 2})
-        monkeypatch.setitem(registry._REGISTRY, name, spec)
-        return registry._wrap(spec, spec.build(), True, None)
-
-    return fn
 
 
 @pytest.mark.parametrize("name", VITS + R50)
@@ -176,20 +163,32 @@ def test_publisher_layout_loads_identically(name, built, shallow, image, tmp_pat
         assert not torch.equal(create_pvr(name, pretrained=False).encode(image).global_feat, got.global_feat)
 
 
-def test_dinov2_518px_pos_embed_is_resampled_to_16x16(shallow, tmp_path):
+def test_dinov2_keeps_meta_518px_table_whole(shallow, tmp_path):
     sd = dict(shallow("dinov2").model.state_dict())
     sd["pos_embed"] = torch.randn(1, 1 + 37 * 37, 768)  # Meta's file is for 518 px
     _, manifest, _ = _write(tmp_path, "dinov2", {**sd, "mask_token": torch.zeros(1, 768)}, ".pth")
     pvr = create_pvr("dinov2", weights_dir=tmp_path, manifest=manifest)
-    assert pvr.model.pos_embed.shape == (1, 257, 768) and pvr.grid == (16, 16)
+    assert torch.equal(pvr.model.pos_embed, sd["pos_embed"]) and pvr.grid == (16, 16)
 
 
-def test_unknown_sha_is_computed_recorded_and_warned(built, tmp_path):
+def test_first_load_records_the_lock_and_later_loads_verify_it(built, tmp_path):
     obj, suffix = publisher_checkpoint("vicregl", _perturbed_state(built("vicregl")))
     path, manifest, digest = _write(tmp_path, "vicregl", obj, suffix, sha=None)
-    with pytest.warns(UserWarning, match="no sha256"):
+    lock = tmp_path / "weights.lock.yaml"
+    assert lock_state("vicregl", tmp_path, manifest) == "unlocked"
+    with pytest.warns(UserWarning, match="first load, recorded sha256"):
         pvr = create_pvr("vicregl", weights_dir=tmp_path, manifest=manifest)
     assert pvr.weights_sha256 == digest
+    assert yaml.safe_load(lock.read_text())["vicregl"] == {
+        "file": path.name, "sha256": digest, "size": path.stat().st_size, "revision": None}
+    assert lock_state("vicregl", tmp_path, manifest) == "locked"
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # a locked file loads without a word
+        create_pvr("vicregl", weights_dir=tmp_path, manifest=manifest)
+    torch.save({k: v + 1 for k, v in obj.items()}, path)  # a different file under the same name
+    other = sha256_file(path)
+    with pytest.raises(ChecksumError, match=rf"{path.name}.*locked {digest}.*found {other}.*delete the 'vicregl' entry"):
+        create_pvr("vicregl", weights_dir=tmp_path, manifest=manifest)
 
 
 def test_corrupt_file_is_refused_with_both_checksums(built, tmp_path):
@@ -360,12 +359,12 @@ def _named_by_own_sha(tmp_path, stem, obj, good=True):
 def test_vfs_file_name_carries_its_sha256_prefix(good, built, image, tmp_path):
     obj, _ = publisher_checkpoint("vfs", _perturbed_state(built("vfs")))
     path, digest = _named_by_own_sha(tmp_path, "r50_nc_sgd_cos_100e_r5_1xNx2_k400", obj, good)
-    entry = {k: v for k, v in vars(load_manifest()["vfs"]).items() if k != "name"}
+    entry = _entry_dict("vfs")
     entry.update(file=path.name, sha256=None)
     manifest = tmp_path / "m.yaml"
     manifest.write_text(yaml.safe_dump({"vfs": entry}))
     if good:
-        with pytest.warns(UserWarning, match="no sha256"):
+        with pytest.warns(UserWarning, match="first load, recorded"):
             assert create_pvr("vfs", weights_dir=tmp_path, manifest=manifest).weights_sha256 == digest
     else:
         with pytest.raises(ChecksumError, match=rf"says its sha256 starts with {path.stem[-8:]}, found {digest}"):
