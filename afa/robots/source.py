@@ -168,6 +168,50 @@ def _vector_feature(ds: RealDataset, feats: Mapping[str, Any], key: str, role: s
         )
 
 
+def _camera_shape(ds: RealDataset, where: str, cam: Mapping[str, Any], fps: Any) -> list[int]:
+    """The camera's (H, W, 3), after checking its fps and that it is RGB; (C, H, W) metadata is transposed."""
+    cam_fps = (cam.get("info") or {}).get("video.fps")
+    if cam_fps is not None and int(round(float(cam_fps))) != fps:
+        raise RealDatasetError(f"{where}: camera {ds.camera!r} is at {cam_fps} fps but the dataset at {fps} fps")
+    shape = list(cam.get("shape", ()))
+    names = list(cam.get("names") or [])
+    if len(shape) != 3:
+        raise RealDatasetError(f"{where}: camera {ds.camera!r} has shape {shape}; expected (height, width, 3)")
+    if names[:1] == ["channels"] or shape[0] == 3 and shape[-1] != 3:
+        shape = [shape[1], shape[2], shape[0]]
+    if shape[-1] != 3:
+        raise RealDatasetError(f"{where}: camera {ds.camera!r} has {shape[-1]} channels; the PVRs take RGB")
+    return shape
+
+
+def _split_lengths(ds: RealDataset, where: str, lengths: Mapping[int, int]) -> dict[str, dict[int, int]]:
+    """Per split, the length of each listed episode; fails on episodes the dataset lacks or that are empty."""
+    per_split: dict[str, dict[int, int]] = {}
+    for split in SPLITS:
+        eps = ds.episodes(split)
+        missing = [e for e in eps if e not in lengths]
+        if missing:
+            raise RealDatasetError(
+                f"{where}: {split}_episodes {missing} are not in the dataset (it has episodes "
+                f"0..{max(lengths) if lengths else -1}, {len(lengths)} in all)"
+            )
+        empty = [e for e in eps if lengths[e] < 1]
+        if empty:
+            raise RealDatasetError(f"{where}: {split}_episodes {empty} have zero frames; drop them from the list")
+        per_split[split] = {e: lengths[e] for e in eps}
+    return per_split
+
+
+def _feature_names(feats: Mapping[str, Any], key: str) -> list[str]:
+    """The names of a vector feature's entries (``{key}.{i}`` when the metadata has none of the right length)."""
+    f = feats[key]
+    n = f.get("names")
+    if isinstance(n, dict):  # older writers: {"motors": [...]}
+        n = next(iter(n.values()), None)
+    dim = int(f["shape"][0])
+    return [str(x) for x in n] if isinstance(n, list) and len(n) == dim else [f"{key}.{i}" for i in range(dim)]
+
+
 def check_source(ds: RealDataset) -> dict[str, Any]:
     """Check an entry against its dataset's metadata; return the facts the import records.
 
@@ -197,42 +241,10 @@ def check_source(ds: RealDataset) -> dict[str, Any]:
     fps = info.get("fps")
     if ds.fps is not None and fps != ds.fps:
         raise RealDatasetError(f"{where}: the entry says fps {ds.fps} but the dataset was recorded at {fps} fps")
-    cam = feats[ds.camera]
-    cam_fps = (cam.get("info") or {}).get("video.fps")
-    if cam_fps is not None and int(round(float(cam_fps))) != fps:
-        raise RealDatasetError(f"{where}: camera {ds.camera!r} is at {cam_fps} fps but the dataset at {fps} fps")
-    shape = list(cam.get("shape", ()))
-    names = list(cam.get("names") or [])
-    if len(shape) != 3:
-        raise RealDatasetError(f"{where}: camera {ds.camera!r} has shape {shape}; expected (height, width, 3)")
-    if names[:1] == ["channels"] or shape[0] == 3 and shape[-1] != 3:
-        shape = [shape[1], shape[2], shape[0]]
-    if shape[-1] != 3:
-        raise RealDatasetError(f"{where}: camera {ds.camera!r} has {shape[-1]} channels; the PVRs take RGB")
-    lengths = info["episode_lengths"]
-    per_split: dict[str, dict[int, int]] = {}
-    for split in SPLITS:
-        eps = ds.episodes(split)
-        missing = [e for e in eps if e not in lengths]
-        if missing:
-            raise RealDatasetError(
-                f"{where}: {split}_episodes {missing} are not in the dataset (it has episodes "
-                f"0..{max(lengths) if lengths else -1}, {len(lengths)} in all)"
-            )
-        empty = [e for e in eps if lengths[e] < 1]
-        if empty:
-            raise RealDatasetError(f"{where}: {split}_episodes {empty} have zero frames; drop them from the list")
-        per_split[split] = {e: lengths[e] for e in eps}
+    shape = _camera_shape(ds, where, feats[ds.camera], fps)
+    per_split = _split_lengths(ds, where, info["episode_lengths"])
     if ds.masks and not (ds.path / MASKS_FILE).is_file():
         raise RealDatasetError(f"{where}: masks is true but {ds.path / MASKS_FILE} does not exist; set masks: false")
-
-    def names_of(key: str) -> list[str]:
-        f = feats[key]
-        n = f.get("names")
-        if isinstance(n, dict):  # older writers: {"motors": [...]}
-            n = next(iter(n.values()), None)
-        dim = int(f["shape"][0])
-        return [str(x) for x in n] if isinstance(n, list) and len(n) == dim else [f"{key}.{i}" for i in range(dim)]
 
     return {
         "fps": int(fps),
@@ -240,8 +252,8 @@ def check_source(ds: RealDataset) -> dict[str, Any]:
         "image_shape": [int(v) for v in shape],
         "state_key": ds.state_key,
         "action_key": ds.action_key,
-        "state_names": names_of(ds.state_key),
-        "action_names": names_of(ds.action_key),
+        "state_names": _feature_names(feats, ds.state_key),
+        "action_names": _feature_names(feats, ds.action_key),
         "state_dim": int(feats[ds.state_key]["shape"][0]),
         "action_dim": int(feats[ds.action_key]["shape"][0]),
         "episode_lengths": {s: {str(e): n for e, n in v.items()} for s, v in per_split.items()},
