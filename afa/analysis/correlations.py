@@ -23,10 +23,11 @@ from afa.io.common import atomic_path, parse_bool, require_file
 from afa.io.metrics import METRICS
 
 __all__ = ["CORRELATION_COLUMNS", "GROUPS", "GROUP_LABELS", "GROUP_COLORS", "SCOPES", "SCOPE_LABELS",
-           "pvr_has_attention", "correlation_points", "correlations", "critical_rho"]
+           "pvr_has_attention", "correlation_points", "correlations", "critical_rho", "PAPER_RHO", "HEADLINE"]
 
 CORRELATION_COLUMNS: tuple[str, ...] = (
-    "scope", "group", "metric", "metric_domain", "success_domain", "method", "n", "rho", "lo", "hi", "p", "pvrs", "note",
+    "scope", "group", "metric", "metric_domain", "success_domain", "method", "n", "rho", "lo", "hi", "ci_method", "p",
+    "p_method", "p_mc_se", "critical", "headline", "pvrs", "note",
 )  # fmt: skip
 #: Groups of points, by the attention source of their pooling (``afa.policy.pooling.ATTENTION_SOURCES``).
 GROUPS = {"pvr": ("pvr",), "afa": ("query",), "pooled": ("pvr", "query")}
@@ -98,17 +99,65 @@ def correlation_points(
     return pts.sort_values(["pooling", "pvr"]).reset_index(drop=True)
 
 
-def critical_rho(n: int, alpha: float = 0.05) -> float:
-    """The smallest |rho| whose two-sided t-test p-value (scipy's, for Pearson and Spearman) is below alpha
-    with n points: what a correlation over n PVRs must reach before it says anything."""
-    from scipy import stats
+def critical_rho(n: int, alpha: float = 0.05, method: str = "pearson") -> float:
+    """The smallest |r| a two-sided test at ``alpha`` rejects with n points, per coefficient
+    (``afa.core.stats.critical_value``: Spearman from its exact permutation distribution, e.g. 0.786 at
+    n = 7; Pearson the t-test threshold, 0.754 at n = 7). NaN when no value reaches it (Spearman, n <= 4)."""
+    from afa.core.stats import critical_value
 
-    t = float(stats.t.ppf(1 - alpha / 2, n - 2))
-    return t / math.sqrt(n - 2 + t * t)
+    return critical_value(int(n), method, alpha)
 
 
 # below this many points the table says how much a correlation would have to be to mean anything
 FEW_POINTS = 10
+#: The rows that stand for the paper's Fig. 5 numbers: ViT PVRs, raw PVR and AFA points together, on the
+#: expert demonstrations; metric -> the paper's rho.
+PAPER_RHO = {"mass": 0.81, "entropy": -0.87}
+HEADLINE = {"scope": "vit", "group": "pooled", "metric_domain": "demo"}
+METHODS = ("pearson", "spearman")
+
+
+def _headline(scope: str, group: str, md: str, metric: str) -> str:
+    """The label of a row that is the counterpart of a paper number ("" for the others)."""
+    if (scope, group, md) != (HEADLINE["scope"], HEADLINE["group"], HEADLINE["metric_domain"]) or metric not in PAPER_RHO:
+        return ""
+    return f"counterpart of the paper's rho = {PAPER_RHO[metric]:.2f}"
+
+
+def _row(ok: Any, metric: str, method: str, reps: int, seed: int) -> dict[str, Any]:
+    """The statistics of one correlation row over the points ``ok``."""
+    from afa.core.stats import correlation
+
+    n = len(ok)
+    if n < 3:
+        return {"rho": math.nan, "lo": math.nan, "hi": math.nan, "p": math.nan, "p_method": "", "p_mc_se": math.nan,
+                "critical": math.nan, "ci_method": "none", "note": f"n={n} < 3 points: correlation undefined"}  # fmt: skip
+    r = correlation(ok[metric].to_numpy(float), ok["success"].to_numpy(float), method, reps, seed)
+    row = {k: r[k] for k in ("rho", "lo", "hi", "p", "p_method", "p_mc_se", "critical", "ci_method")}
+    if not math.isfinite(row["rho"]):
+        return row | {"note": "constant metric or success: correlation undefined"}
+    if n < FEW_POINTS:
+        need = row["critical"]
+        row["note"] = (f"only {n} points: p < 0.05 needs |rho| >= {need:.3f}" if math.isfinite(need) else
+                       f"only {n} points: no |rho| reaches p < 0.05")  # fmt: skip
+    return row
+
+
+def _domain_rows(pts_md: Any, md: str, success_domain: str, reps: int, seed: int) -> list[dict[str, Any]]:
+    """Every (scope, group, metric, method) row of one metric domain."""
+    rows = []
+    for scope, group in ((sc, gr) for sc in SCOPES for gr in GROUPS):
+        pts = pts_md[pts_md["vit"]] if scope == "vit" else pts_md
+        g = pts[pts["source"].isin(GROUPS[group])]
+        for metric in METRICS:
+            ok = g[np.isfinite(g[metric].astype(float)) & np.isfinite(g["success"].astype(float))]
+            names = ";".join(f"{r.pvr}/{r.pooling}" for r in ok.itertuples())
+            for method in METHODS:
+                rows.append({"scope": scope, "group": group, "metric": metric, "metric_domain": md,
+                             "success_domain": success_domain, "method": method, "n": len(ok), "pvrs": names,
+                             "headline": _headline(scope, group, md, metric)}
+                            | _row(ok, metric, method, reps, seed))  # fmt: skip
+    return rows
 
 
 def correlations(
@@ -130,9 +179,12 @@ def correlations(
     "studied ViTs", first; ``all`` every PVR, so a ResNet's AFA query counts too), metric
     (:data:`METRICS`), frame domain it was measured on (``demo`` is what the paper used: the expert
     demonstrations), group (``pvr`` raw PVR, ``afa`` PVR+AFA, ``pooled`` both) and method (Pearson,
-    Spearman): ``afa.core.stats.correlation`` with a pair-bootstrap interval. PVRs without attention (CNN raw
-    PVR) are left out of that group; random-init controls are left out unless ``include_random_init``.
-    Fewer than 3 points give NaN with a note (the default run has 1-2 PVRs).
+    Spearman): ``afa.core.stats.correlation``: an exact permutation p-value up to 9 points (seeded Monte
+    Carlo with its error above), the critical |rho| of that coefficient at n points, and a pair-bootstrap
+    interval only from 6 points (the row's ``ci_method`` names it, or says why there is none). The
+    ``headline`` column marks the rows that are the counterpart of the paper's 0.81 / -0.87
+    (:data:`HEADLINE`). PVRs without attention (CNN raw PVR) are left out of that group; random-init
+    controls are left out unless ``include_random_init``. Fewer than 3 points give NaN with a note.
 
     Args:
         has_attention: per PVR, whether it is a ViT (:func:`pvr_has_attention` of the feature caches).
@@ -142,37 +194,13 @@ def correlations(
     """
     import pandas as pd
 
-    from afa.core.stats import correlation
-
     rows = []
     for md in metric_domains:
         pts_md = correlation_points(metric_csvs, success_table_csv, md, success_domain, has_attention)
-        if pts_md.empty:
-            continue
-        if not include_random_init:
+        if not include_random_init and not pts_md.empty:
             pts_md = pts_md[~pts_md["random_init"]]
-        for scope, group in ((sc, gr) for sc in SCOPES for gr in GROUPS):
-            pts = pts_md[pts_md["vit"]] if scope == "vit" else pts_md
-            g = pts[pts["source"].isin(GROUPS[group])]
-            for metric in METRICS:
-                ok = g[np.isfinite(g[metric].astype(float)) & np.isfinite(g["success"].astype(float))]
-                names = ";".join(f"{r.pvr}/{r.pooling}" for r in ok.itertuples())
-                for method in ("pearson", "spearman"):
-                    row = {"scope": scope, "group": group, "metric": metric, "metric_domain": md, "success_domain": success_domain,
-                           "method": method, "n": len(ok), "pvrs": names, "note": ""}  # fmt: skip
-                    if len(ok) < 3:
-                        row |= {"rho": math.nan, "lo": math.nan, "hi": math.nan, "p": math.nan,
-                                "note": f"n={len(ok)} < 3 points: correlation undefined"}  # fmt: skip
-                    else:
-                        r = correlation(ok[metric].to_numpy(float), ok["success"].to_numpy(float), method, bootstrap_reps, seed)
-                        row |= {k: float(r[k]) for k in ("rho", "lo", "hi", "p")}
-                        if len(ok) < FEW_POINTS:
-                            row["note"] = (f"only {len(ok)} points: p < 0.05 needs |rho| > "
-                                           f"{critical_rho(len(ok)):.3f}")  # fmt: skip
-                        if not math.isfinite(row["rho"]):
-                            row |= {"lo": math.nan, "hi": math.nan,
-                                    "note": "constant metric or success: correlation undefined"}  # fmt: skip
-                    rows.append(row)
+        if not pts_md.empty:
+            rows += _domain_rows(pts_md, md, success_domain, bootstrap_reps, seed)
     df = pd.DataFrame(rows).reindex(columns=list(CORRELATION_COLUMNS))
     with atomic_path(out_csv) as tmp:
         df.to_csv(tmp, index=False)
@@ -196,22 +224,31 @@ _SCOPE_HEADINGS = {
 
 
 def _markdown(df: Any) -> str:
+    from afa.core.stats import CORRELATION_CI_METHOD, EXACT_MAX_N, MIN_CI_POINTS
+
     lines = [
         "# Attention metrics vs OOD success across PVRs (the paper's Fig. 5)",
         "",
-        "rho with a 95% pair-bootstrap interval; p: scipy's two-sided test of no correlation. "
-        "Groups: raw PVR (its own CLS attention), PVR+AFA (the AFA query), pooled (both). "
-        "A ViT is a PVR whose feature cache holds CLS attention.",
+        f"p: two-sided permutation test of no association, exact (every ordering) up to {EXACT_MAX_N} points, "
+        f"seeded Monte Carlo above (its standard error in the CSV's p_mc_se). 95% CI: {CORRELATION_CI_METHOD}, "
+        f"only from {MIN_CI_POINTS} points (below, none: a bootstrap of so few pairs is degenerate). "
+        "Critical: the |rho| that reaches p < 0.05 at that n for that coefficient (Spearman exact; Pearson the "
+        "t-test table). Rows marked **paper** are the counterparts of the paper's rho = 0.81 (mass) and -0.87 "
+        "(entropy): ViT PVRs, raw PVR and AFA points together, demonstration frames. Groups: raw PVR (its own "
+        "CLS attention), PVR+AFA (the AFA query), pooled (both). A ViT is a PVR whose feature cache holds CLS "
+        "attention.",
     ]
     for scope in SCOPES:
         sub = df[df["scope"] == scope] if len(df) else df
         lines += ["", _SCOPE_HEADINGS[scope], "",
-                  "| metric | frames | group | method | n | rho | 95% CI | p | note |",
-                  "|---|---|---|---|---|---|---|---|---|"]  # fmt: skip
+                  "| metric | frames | group | method | n | rho | 95% CI | p | critical | note |",
+                  "|---|---|---|---|---|---|---|---|---|---|"]  # fmt: skip
         for r in sub.itertuples():
-            ci = f"[{_fmt(r.lo)}, {_fmt(r.hi)}]" if math.isfinite(float(r.lo)) else "n/a"
+            ci = f"[{_fmt(r.lo)}, {_fmt(r.hi)}]" if math.isfinite(float(r.lo)) else "none"
+            mark = f"**paper** ({r.headline}) " if isinstance(r.headline, str) and r.headline else ""
             lines.append(f"| {r.metric} | {r.metric_domain} | {GROUP_LABELS.get(r.group, r.group)} | {r.method} | "
-                         f"{r.n} | {_fmt(r.rho)} | {ci} | {_fmt(r.p, 3)} | {r.note if isinstance(r.note, str) else ''} |")
+                         f"{r.n} | {_fmt(r.rho)} | {ci} | {_fmt(r.p, 3)} | {_fmt(r.critical, 3)} | "
+                         f"{mark}{r.note if isinstance(r.note, str) else ''} |")  # fmt: skip
         if sub.empty:
-            lines.append("| (no points: no metric file matched the success table) | | | | | | | | |")
+            lines.append("| (no points: no metric file matched the success table) | | | | | | | | | |")
     return "\n".join(lines) + "\n"

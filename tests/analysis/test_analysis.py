@@ -13,6 +13,7 @@ from afa.analysis.correlations import CORRELATION_COLUMNS, correlations, pvr_has
 from afa.analysis.figures import plot_attention, plot_correlations
 from afa.analysis.masks import make_masks
 from afa.analysis.metrics import attention_metrics
+from afa.core import stats
 from afa.io.frames import load_frames
 from afa.io.metrics import COLUMNS as METRIC_COLUMNS
 from afa.policy.attention import NO_ATTENTION_NOTE
@@ -295,8 +296,15 @@ def test_correlations_match_scipy(corr_inputs):
                 ref = fn(sub[metric].to_numpy(), y)
                 assert r["n"] == len(y) == n
                 assert r["rho"] == pytest.approx(ref.statistic, abs=1e-10)
-                assert r["p"] == pytest.approx(ref.pvalue, rel=1e-6)
-                assert r["lo"] <= r["rho"] <= r["hi"]
+                # permutation p-value (exact up to 9 points; afa.core.stats checks it against scipy)
+                perm = stats.permutation_test(sub[metric].to_numpy(), y, method, seed=0)
+                assert r["p_method"] == perm["p_method"]
+                assert r["p"] == pytest.approx(perm["p"], abs=5 * perm["p_mc_se"] + 1e-12)  # 10 points: Monte Carlo
+                assert r["critical"] == pytest.approx(stats.critical_value(n, method), nan_ok=True)
+                if n >= 6:
+                    assert r["lo"] <= r["rho"] <= r["hi"] and r["ci_method"] == stats.CORRELATION_CI_METHOD
+                else:  # finding 2: no interval from 4 points
+                    assert np.isnan(r["lo"]) and r["ci_method"].startswith("none: n = 4")
     # reproducible with the same seed
     again = correlations([d / "metrics.csv"], d / "success.csv", d / "c2.csv", d / "c2.md", bootstrap_reps=200,
                          seed=0, metric_domains=("demo",), has_attention=CORR_VITS)
@@ -332,8 +340,32 @@ def test_few_points_are_labelled_with_the_rho_they_would_need(corr_inputs):
     assert (defined["n"] < 10).any() and (defined["n"] >= 10).any()
     for r in defined.itertuples():
         note = r.note if isinstance(r.note, str) else ""
-        assert (f"only {r.n} points: p < 0.05 needs |rho| >" in note) == (r.n < 10), (r.n, note)
-    assert "only 4 points: p < 0.05 needs |rho| > 0.950" in (d / "c.md").read_text()
+        assert (f"only {r.n} points: " in note) == (r.n < 10), (r.n, note)
+    md = (d / "c.md").read_text()
+    assert "| pearson | 4 |" in md and "only 4 points: p < 0.05 needs |rho| >= 0.950" in md
+    # finding 1: Spearman at 4 points can never reach p < 0.05 (the old note gave Pearson's 0.950 for it)
+    sp4 = defined[(defined.method == "spearman") & (defined.n == 4)]
+    assert len(sp4) and all(n == "only 4 points: no |rho| reaches p < 0.05" for n in sp4["note"])
+    assert (sp4["p"] >= 2 / 24).all()
+
+
+def test_spearman_critical_is_its_own_not_pearsons():
+    # finding 1: the paper's 7 ViTs; the published exact Spearman table gives 0.786, Pearson's t-test 0.754
+    from afa.analysis.correlations import critical_rho
+
+    assert critical_rho(7, method="spearman") == pytest.approx(0.786, abs=5e-4)
+    assert critical_rho(7) == pytest.approx(0.754, abs=5e-4)
+
+
+def test_headline_rows_are_the_papers_counterparts(corr_inputs):
+    d, _, _ = corr_inputs
+    df = correlations([d / "metrics.csv"], d / "success.csv", d / "c.csv", d / "c.md", bootstrap_reps=50,
+                      metric_domains=("demo", "id"), has_attention=CORR_VITS)
+    head = df[df["headline"].fillna("") != ""]
+    assert set(zip(head.scope, head.group, head.metric_domain)) == {("vit", "pooled", "demo")}
+    assert set(head.metric) == {"mass", "entropy"} and len(head) == 4  # two metrics x two methods
+    assert (head[head.metric == "mass"]["headline"] == "counterpart of the paper's rho = 0.81").all()
+    assert "**paper** (counterpart of the paper's rho = -0.87)" in (d / "c.md").read_text()
 
 
 def test_headline_correlations_exclude_the_cnns(corr_inputs):
