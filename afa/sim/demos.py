@@ -52,6 +52,37 @@ def _run_episode(env: Any, split: str, index: int, max_steps: int) -> dict[str, 
     }
 
 
+def _collect(f: Any, env: Any, cfg: DemoConfig, env_cfg: EnvConfig, split: str, n_wanted: int,
+             progress: bool) -> tuple[list[int], list[int], int]:  # fmt: skip
+    """Expert tries until ``n_wanted`` succeed (or the try budget is spent), each success appended to ``f``.
+
+    Returns (the kept tries' indices, the frame offsets of the kept episodes, the number of tries).
+    """
+    from tqdm.auto import tqdm
+
+    max_tries = n_wanted * cfg.max_tries_factor
+    kept_tries: list[int] = []
+    offsets = [0]
+    n_tries = 0
+    bar = tqdm(total=n_wanted, desc=f"demos {env_cfg.task} ({split})", unit="demo", disable=not progress)
+    for index in range(max_tries):
+        ep = _run_episode(env, split, index, cfg.max_steps)
+        n_tries += 1
+        ok = bool(ep["success"].any())
+        log.info("%s try %d (layout seed %d): %s", env_cfg.task, index, layout_seed(env_cfg.task, split, index),
+                 "success" if ok else "failure")  # fmt: skip
+        if ok:
+            demos_file.append_episode(f, ep, len(kept_tries))
+            kept_tries.append(index)
+            offsets.append(offsets[-1] + len(ep["actions"]))
+            bar.update(1)
+        bar.set_postfix(tries=n_tries)
+        if len(kept_tries) == n_wanted:
+            break
+    bar.close()
+    return kept_tries, offsets, n_tries
+
+
 def generate_demos(
     cfg: DemoConfig, env_cfg: EnvConfig, out_path: str | os.PathLike, progress: bool = True, split: str = "train"
 ) -> dict[str, Any]:
@@ -74,7 +105,6 @@ def generate_demos(
         recorded in the attributes (``n_episodes`` < ``n_episodes_requested``).
     """
     import h5py
-    from tqdm.auto import tqdm
 
     from afa.sim.metaworld import VisuomotorEnv
 
@@ -83,29 +113,10 @@ def generate_demos(
     n_wanted = cfg.n_episodes if split == "train" else cfg.n_val_episodes
     if n_wanted < 1:
         raise ValueError(f"demos.n_val_episodes is {n_wanted}: no validation demonstrations to make")
-    max_tries = n_wanted * cfg.max_tries_factor
     t0 = time.perf_counter()
-    kept_tries: list[int] = []
-    offsets = [0]
-    n_tries = 0
     with atomic_path(out_path) as tmp, h5py.File(tmp, "w") as f, VisuomotorEnv(env_cfg, masks=True) as env:
         demos_file.create_datasets(f, env_cfg.image_size, cfg.max_steps)
-        bar = tqdm(total=n_wanted, desc=f"demos {env_cfg.task} ({split})", unit="demo", disable=not progress)
-        for index in range(max_tries):
-            ep = _run_episode(env, split, index, cfg.max_steps)
-            n_tries += 1
-            ok = bool(ep["success"].any())
-            log.info("%s try %d (layout seed %d): %s", env_cfg.task, index, layout_seed(env_cfg.task, split, index),
-                     "success" if ok else "failure")  # fmt: skip
-            if ok:
-                demos_file.append_episode(f, ep, len(kept_tries))
-                kept_tries.append(index)
-                offsets.append(offsets[-1] + len(ep["actions"]))
-                bar.update(1)
-            bar.set_postfix(tries=n_tries)
-            if len(kept_tries) == n_wanted:
-                break
-        bar.close()
+        kept_tries, offsets, n_tries = _collect(f, env, cfg, env_cfg, split, n_wanted, progress)
         if not kept_tries:
             raise RuntimeError(f"the scripted expert failed all {n_tries} tries of {env_cfg.task}")
         if len(kept_tries) < n_wanted:
