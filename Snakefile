@@ -14,6 +14,7 @@ report: "workflow/report/workflow.rst"
 
 include: "workflow/rules/common.smk"
 include: "workflow/rules/resources.smk"
+include: "workflow/rules/preflight.smk"
 include: "workflow/rules/demos.smk"
 include: "workflow/rules/weights.smk"
 include: "workflow/rules/features.smk"

@@ -1,6 +1,8 @@
-"""The SLURM path for real: a one-node cluster (tools/slurm-local.sh) runs the tiny config through
-workflow/profiles/slurm, with a job killed by SLURM in the middle of training, and gives the outputs of a
-local run; a Snakemake process killed while its job runs leaves nothing half-made that the next run trusts.
+"""The SLURM path for real: a one-node cluster (tools/slurm-local.sh) runs the smallest DAG that still has
+every rule kind of the tiny config (one PVR, two poolings, one seed: SMALL) through workflow/profiles/slurm,
+the preflight first, its evaluations and metrics grouped, a job killed by SLURM in the middle of training,
+and gives the outputs of the session's local tiny run (tests/conftest.py); a Snakemake process killed while
+its job runs leaves nothing half-made that the next run trusts.
 
 Needs root (apt-get, the daemons) or a machine where tools/slurm-local.sh can already start the cluster.
 """
@@ -19,6 +21,7 @@ from pathlib import Path
 
 import pytest
 import yaml
+from dry_run import job_counts
 
 ROOT = Path(__file__).resolve().parents[1]
 SCRIPT = ROOT / "tools" / "slurm-local.sh"
@@ -26,6 +29,9 @@ PROFILE = ROOT / "workflow" / "profiles" / "slurm"
 TINY = ROOT / "tests" / "config" / "tiny.yaml"
 SNAKEMAKE = [sys.executable, "-m", "snakemake", "--snakefile", str(ROOT / "Snakefile")]
 TASK = "button-press-wall-v3"
+# The smallest sub-grid of the tiny config with every rule kind (attention metrics need global and afa):
+# 20 jobs instead of 57; each of its jobs is one of the tiny run's, with the same wildcards and params.
+SMALL = {"pvrs": ["random_vit_t16"], "poolings": ["global", "afa"], "seeds": [0]}
 
 pytestmark = [
     pytest.mark.slurm,
@@ -40,7 +46,10 @@ pytestmark = [
 def _node_caps() -> str:
     """The profile's cluster= line with the caps set to this machine (the node of the local cluster)."""
     mem_mb = int(os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES") / 2**20 * 0.9)
-    return f"cluster={{cpu_partition: cpu, gpu_partition: gpu, max_cpus: {os.cpu_count()}, max_mem_mb: {mem_mb}}}"
+    return (
+        f"cluster={{cpu_partition: cpu, gpu_partition: gpu, max_cpus: {os.cpu_count()}, max_mem_mb: {mem_mb}, "
+        "preflight: true}"
+    )
 
 
 def _env() -> dict[str, str]:
@@ -62,23 +71,41 @@ def cluster():
 
 
 @pytest.fixture(scope="module")
-def local_run(tmp_path_factory) -> Path:
-    """The same config run locally, up to what the comparisons need (the success table, the textures)."""
-    workdir = tmp_path_factory.mktemp("local")
-    res = subprocess.run(
-        [*SNAKEMAKE, "--cores", "2", "--configfile", str(TINY), "--directory", str(workdir),
-         "reports/table_success.csv", "reports/textures.png"],
-        capture_output=True, text=True, env=_env(), timeout=1500,
-    )  # fmt: skip
+def local_run(tiny_run) -> Path:
+    """The tiny config run locally: the session's shared run (tests/conftest.py)."""
+    workdir, res = tiny_run
     assert res.returncode == 0, res.stderr[-4000:]
     return workdir
 
 
-def _start_slurm_run(workdir: Path, *targets: str) -> tuple[subprocess.Popen, Path]:
+@pytest.fixture(scope="module")
+def small_config(tmp_path_factory) -> Path:
+    path = tmp_path_factory.mktemp("small") / "small.yaml"
+    path.write_text(yaml.safe_dump(SMALL))
+    return path
+
+
+def _local_small_report(local_run: Path, small_config: Path, workdir: Path) -> Path:
+    """The SMALL config's success table computed locally from the local run's own rollouts (a copy of the
+    run with its times; only the report reruns)."""
+    shutil.copytree(local_run / "results", workdir / "results", symlinks=True)
+    res = subprocess.run(
+        [*SNAKEMAKE, "--cores", "1", "--configfile", str(TINY), str(small_config), "--directory", str(workdir),
+         "--rerun-triggers", "mtime", "--allowed-rules", "report", "--", "reports/table_success.csv"],
+        capture_output=True, text=True, env=_env(), timeout=600,
+    )  # fmt: skip
+    assert res.returncode == 0, (res.stdout[-3000:], res.stderr[-3000:])
+    return workdir
+
+
+def _start_slurm_run(
+    workdir: Path, *targets: str, small: Path | None = None
+) -> tuple[subprocess.Popen, Path]:
     workdir.mkdir(parents=True, exist_ok=True)
     log = workdir / "snakemake.log"
+    configs = [str(TINY), *([str(small)] if small else [])]
     proc = subprocess.Popen(
-        [*SNAKEMAKE, "--profile", str(PROFILE), "--configfile", str(TINY), "--config", _node_caps(),
+        [*SNAKEMAKE, "--profile", str(PROFILE), "--configfile", *configs, "--config", _node_caps(),
          "--directory", str(workdir), *targets],
         stdout=log.open("w"), stderr=subprocess.STDOUT, env=_env(), start_new_session=True,
     )  # fmt: skip
@@ -114,11 +141,12 @@ def _wait_for_job(run_id, proc, log, comment_prefix, state="RUNNING", timeout=90
     raise AssertionError(f"no {state} {comment_prefix} job after {timeout} s:\n{log.read_text()[-4000:]}")
 
 
-def expected_slurm_jobs(workdir: Path) -> int:
-    """SLURM jobs of the tiny run, from its dry run: every cluster job outside a group is one, and the
-    grouped ones go group-components to a job (the profile's groups)."""
+def expected_slurm_jobs(workdir: Path, small: Path) -> tuple[int, dict[str, int]]:
+    """(SLURM jobs of the SMALL run, its job counts), from its dry run: every cluster job outside a group
+    is one, and the grouped ones go group-components to a job (the profile's groups)."""
     res = subprocess.run(
-        [*SNAKEMAKE, "-n", "--forceall", "--configfile", str(TINY), "--directory", str(workdir)],
+        [*SNAKEMAKE, "-n", "--forceall", "--configfile", str(TINY), str(small), "--config", _node_caps(),
+         "--directory", str(workdir)],
         capture_output=True, text=True, env=_env(), timeout=300,
     )  # fmt: skip
     assert res.returncode == 0, res.stderr[-3000:]
@@ -139,19 +167,23 @@ def expected_slurm_jobs(workdir: Path) -> int:
             n += count
         else:
             groups[group] = groups.get(group, 0) + count
-    return n + sum(math.ceil(c / profile["group-components"][g]) for g, c in groups.items())
+    return n + sum(math.ceil(c / profile["group-components"][g]) for g, c in groups.items()), counts
 
 
-def _same_outputs(a: Path, b: Path) -> None:
+def _same_outputs(a: Path, b: Path, report: Path) -> None:
+    """The SLURM run a's outputs are the local run b's: every policy, curve and rollout file, byte for byte
+    (or tensor for tensor), and the success table that the same rollouts give locally (report)."""
     import torch
 
-    assert (a / "reports/table_success.csv").read_bytes() == (b / "reports/table_success.csv").read_bytes()
+    assert (a / "reports/table_success.csv").read_bytes() == (
+        report / "reports/table_success.csv"
+    ).read_bytes()
     rollouts = sorted(p.relative_to(a) for p in (a / "results/eval").rglob("rollouts.csv"))
-    assert len(rollouts) == 2 * 4 * 2  # PVRs x poolings x seeds of tests/config/tiny.yaml
+    assert len(rollouts) == 1 * 2 * 1  # PVRs x poolings x seeds of SMALL
     for rel in rollouts:
         assert (a / rel).read_bytes() == (b / rel).read_bytes(), rel
     policies = sorted(p.relative_to(a) for p in (a / "results/policies").rglob("policy.pt"))
-    assert len(policies) == 2 * 4 * 2
+    assert len(policies) == 1 * 2 * 1
     for rel in policies:
         sa = torch.load(a / rel, weights_only=True, map_location="cpu")["state_dict"]
         sb = torch.load(b / rel, weights_only=True, map_location="cpu")["state_dict"]
@@ -162,12 +194,17 @@ def _same_outputs(a: Path, b: Path) -> None:
         assert (a / curve).read_bytes() == (b / curve).read_bytes(), curve
 
 
-def test_tiny_run_through_the_slurm_profile_equals_the_local_run(cluster, local_run, tmp_path):
-    """The whole tiny DAG through the profile; one training job is scancelled while it runs and the
-    profile's retry reruns it; the outputs equal the local run's, and the grouping gives the expected
-    number of SLURM jobs."""
-    expected = expected_slurm_jobs(tmp_path / "dry")
-    proc, log = _start_slurm_run(tmp_path / "run")
+def test_tiny_run_through_the_slurm_profile_equals_the_local_run(cluster, local_run, small_config, tmp_path):
+    """Every rule kind of the tiny DAG through the profile, the preflight first; one training job is
+    scancelled while it runs and the profile's retry reruns it; the outputs equal the local run's, and the
+    grouping gives the expected number of SLURM jobs."""
+    expected, counts = expected_slurm_jobs(tmp_path / "dry", small_config)
+    res = subprocess.run([*SNAKEMAKE, "-n", "--forceall", "--configfile", str(TINY), "--config", _node_caps(),
+                          "--directory", str(tmp_path / "dry")], capture_output=True, text=True, env=_env(), timeout=300)  # fmt: skip
+    assert (
+        set(counts) == set(job_counts(res.stdout)) and "preflight" in counts
+    )  # every rule kind of the tiny DAG
+    proc, log = _start_slurm_run(tmp_path / "run", small=small_config)
     try:
         run_id = _run_id(log, proc)
         killed = _wait_for_job(run_id, proc, log, "rule_train")
@@ -188,7 +225,12 @@ def test_tiny_run_through_the_slurm_profile_equals_the_local_run(cluster, local_
     assert len(submitted) == len(jobs) == expected + 1, (expected, jobs)
     assert sum(comment.startswith("rule_assess") for _, _, comment in jobs) >= 1  # group jobs ran
     assert all(state == "COMPLETED" for job_id, state in states.items() if job_id != killed), jobs
-    _same_outputs(tmp_path / "run", local_run)
+    # the preflight ran on the cluster before the demos (its report is their input) and passed
+    assert text.index("rule preflight:") < text.index("rule demos:"), text[-6000:]
+    assert "6 of 6 checks passed" in (tmp_path / "run/results/preflight.txt").read_text()
+    _same_outputs(
+        tmp_path / "run", local_run, _local_small_report(local_run, small_config, tmp_path / "report")
+    )
     assert not list((tmp_path / "run").rglob("*.tmp*"))
 
 

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import os
-import shutil
 import subprocess
 import sys
 from pathlib import Path
@@ -67,24 +66,25 @@ def test_unknown_pooling_or_pooling_argument_stops_before_any_job():
     # (with the default profile loaded, Snakemake prints the error on stdout)
     res = _snakemake("-n", "--config", "poolings=[maxpool]")
     out = res.stdout + res.stderr
-    assert res.returncode != 0 and "'poolings': unknown pooling 'maxpool'" in out and "afa, global, ss, tl" in out
+    assert (
+        res.returncode != 0
+        and "'poolings': unknown pooling 'maxpool'" in out
+        and "afa, global, ss, tl" in out
+    )
     res = _snakemake("-n", "--config", "pooling_params={tl: {tokens: 8}}")
     out = res.stdout + res.stderr
-    assert res.returncode != 0 and "pooling_params.tl: unknown argument(s) ['tokens']" in out and "num_tokens" in out
+    assert (
+        res.returncode != 0
+        and "pooling_params.tl: unknown argument(s) ['tokens']" in out
+        and "num_tokens" in out
+    )
 
 
 @pytest.mark.e2e
-def test_tiny_end_to_end_run(tmp_path):
-    """Every rule of the DAG on a tiny config, for real (simulator, PVRs, training, evaluation)."""
-    res = _snakemake(
-        "--cores",
-        "2",
-        "--configfile",
-        str(ROOT / "tests" / "config" / "tiny.yaml"),
-        "--directory",
-        str(tmp_path),
-        timeout=1500,
-    )
+def test_tiny_end_to_end_run(tiny_run):
+    """Every rule of the DAG on a tiny config, for real (simulator, PVRs, training, evaluation): the
+    session's shared tiny run (tests/conftest.py), which the SLURM tests compare with."""
+    tmp_path, res = tiny_run
     assert res.returncode == 0, (res.stdout[-3000:], res.stderr[-6000:])
     for name in (
         "fig_results.pdf",
@@ -106,7 +106,9 @@ def test_tiny_end_to_end_run(tmp_path):
     assert bool(ctrl["random_vit_t16"]) and not bool(ctrl["efficientnet_lite0"])  # controls are flagged ...
     md = (tmp_path / "reports" / "table_success.md").read_text()
     success_md = md.split("\n## ")[0]  # the success table; the paired and average tables follow it
-    assert success_md.count("(random init)") == 4 and "EfficientNet-Lite0 (random init)" not in md  # ... and labelled
+    assert (
+        success_md.count("(random init)") == 4 and "EfficientNet-Lite0 (random init)" not in md
+    )  # ... and labelled
     # every evaluated family gets a column, All OOD pools them; the paired difference is there per PVR
     assert {"distractors", "all_ood"} <= set(table["domain"])
     assert "| Distractors |" in success_md and "| All OOD |" in success_md
@@ -119,19 +121,24 @@ def test_tiny_end_to_end_run(tmp_path):
     # trained on every demo, validated on the separate validation episode
     from afa.policy.model import load_policy
 
-    _, cfg = load_policy(tmp_path / "results/policies/efficientnet_lite0/afa/button-press-wall-v3/seed0/policy.pt")
+    _, cfg = load_policy(
+        tmp_path / "results/policies/efficientnet_lite0/afa/button-press-wall-v3/seed0/policy.pt"
+    )
     assert cfg["train_episodes"] == 2 and cfg["val_episodes"] == 1
-    curve = pd.read_csv(tmp_path / "results/policies/efficientnet_lite0/afa/button-press-wall-v3/seed0/train_curve.csv")
+    curve = pd.read_csv(
+        tmp_path / "results/policies/efficientnet_lite0/afa/button-press-wall-v3/seed0/train_curve.csv"
+    )
     assert curve["val_loss"].notna().all()
     corr = pd.read_csv(tmp_path / "reports" / "table_correlations.csv")
     assert corr["scope"].iloc[0] == "vit" and set(corr["scope"]) == {"vit", "all"}
     assert "efficientnet_lite0" not in ";".join(corr.loc[corr.scope == "vit", "pvrs"].dropna().astype(str))
-    metrics = sorted(p.relative_to(tmp_path).as_posix() for p in (tmp_path / "results/analysis/metrics").rglob("*.csv"))
+    metrics = sorted(
+        p.relative_to(tmp_path).as_posix() for p in (tmp_path / "results/analysis/metrics").rglob("*.csv")
+    )
     assert len(metrics) == 2 * 2 * 2 and all(("/global/" in m) or ("/afa/" in m) for m in metrics)
     # nothing half-written is left behind
     leftovers = [p for p in tmp_path.rglob("*.tmp*")]
     assert not leftovers, leftovers
-    shutil.rmtree(tmp_path / ".snakemake", ignore_errors=True)
 
 
 def test_sam2_without_checkpoint_stops_naming_the_file():

@@ -1,6 +1,8 @@
 # Configuration validation, the grid, wildcard constraints and every helper function of the workflow.
+import json
 import os
 import re
+import sys
 import warnings
 
 from afa.core.codehash import code_hash as _code_hash
@@ -148,6 +150,11 @@ train_params = {k: v for k, v in config["train"].items() if k not in NO_RERUN["t
 WEIGHT_MANIFEST = load_manifest(
     workflow.source_path("../../resources/weights/manifest.yaml")
 )
+
+
+def preflight_report():
+    """The preflight's report when cluster.preflight is on (the first job: demos wait for it), else none."""
+    return ["results/preflight.txt"] if config["cluster"]["preflight"] else []
 
 
 def weight_file(pvr):

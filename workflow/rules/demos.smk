@@ -1,6 +1,8 @@
 rule demos:
     """Successful scripted-expert demonstrations of one task, with simulator masks per frame (split
     train; demos_val: the validation demonstrations on their own layouts)."""
+    input:
+        preflight_report(),
     output:
         "results/demos/{task}.h5",
     log:

@@ -256,6 +256,10 @@ properties:
         description: "Most memory in MB one job asks for (below the RealMemory of your smallest node); null: no cap."
         anyOf: [{type: integer, minimum: 100}, {type: string, pattern: "^[1-9][0-9]{2,}$"}, {type: "null"}]
         default: null
+      preflight:
+        description: "Run the preflight (python -m afa.doctor, rule preflight) on a GPU-partition node as the run's first job: the demos wait for its results/preflight.txt. The SLURM profile turns it on."
+        type: boolean
+        default: false
       max_runtime:
         description: "Most minutes one job asks for (your partitions' MaxTime); null: no cap."
         anyOf: [{type: integer, minimum: 1}, {type: string, pattern: "^[1-9][0-9]*$"}, {type: "null"}]

@@ -6,8 +6,10 @@
 # job's request is capped (add `max_cpus: N, max_mem_mb: MB, max_runtime: MINUTES`; see
 # workflow/rules/resources.smk and the `cluster` section of workflow/schemas/config.schema.yaml).
 # --config on the command line replaces this line: put other config keys in a --configfile instead.
+# `preflight: true` makes the run's first job `python -m afa.doctor` on a GPU-partition node (rule preflight,
+# workflow/rules/preflight.smk): the demos wait for it, and a failure names its fix before any real job.
 config:
-  - "cluster={cpu_partition: cpu, gpu_partition: gpu}"
+  - "cluster={cpu_partition: cpu, gpu_partition: gpu, preflight: true}"
 executor: slurm
 jobs: 200
 # Job status without an accounting database: `squeue` sees finished jobs for MinJobAge seconds (set it to

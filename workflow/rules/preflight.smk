@@ -1,0 +1,28 @@
+rule preflight:
+    """The preflight on a node of the GPU partition (python -m afa.doctor): the stack, a rendered frame,
+    CUDA and the EGL device the jobs see, the weights, the disk and the memory the run needs. The first
+    job of a cluster run (cluster.preflight); a failure stops the run before any real job.
+    """
+    output:
+        "results/preflight.txt",
+    log:
+        "logs/preflight.log",
+    threads: 1
+    resources:
+        mem_mb=fixed_mem_mb(4000),
+        runtime=fixed_runtime(10),
+        gpu=1,
+        cpus_per_task=CPUS,
+        slurm_partition=GPU_PARTITION,
+        slurm_account=slurm_account(),
+    params:
+        config=lambda wildcards: json.dumps(config),  # the run's config, --config included
+    run:
+        cfg = os.path.splitext(output[0])[0] + ".config.yaml"  # JSON is YAML
+        with open(cfg, "w") as f:
+            f.write(params.config)
+        py = sys.executable
+        shell(
+            "{py} -m afa.doctor --configfile {cfg} --directory . --out {output} > {log} 2>&1 "
+            "|| {{ cat {log}; exit 1; }}"
+        )
