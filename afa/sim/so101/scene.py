@@ -1,0 +1,170 @@
+"""The twin's MuJoCo model: the SO-101 follower on a table with the box, the can, two cameras and the items.
+
+Built once per process with ``mujoco.MjSpec`` (``build_model``) and reused for every scene: a layout
+(``afa.sim.so101.layout``) moves the box, the items and the light in the compiled model
+(``apply_layout``), so a rollout costs no recompilation.
+
+- Table: top at z = 0 (the arm's base stands on it), 0.9 x 0.9 m, a wood-like colour; floor below.
+- Box: a 4 cm blue cube (freejoint, 30 g); the fingertip pads of the package's model are switched on
+  (its ``jaw_pads`` option), since the gripper's convex-hull meshes pinch a box at single points.
+- Can: a ring of ``CAN_SEGMENTS`` thin boxes around a disc, static, grey (a tin can).
+- Cameras: ``top`` above the workspace looking straight down (the paper's top-down ZED2i) and ``wrist`` on
+  the gripper looking along the jaws (the SO-101's wrist camera).
+- Lights: a key light (no shadows: shadows cost 3x the render time on a CPU, FACTS.md) and the headlight.
+"""
+
+from __future__ import annotations
+
+import functools
+from typing import Any
+
+import numpy as np
+
+from afa.sim.so101.layout import (
+    BOX_HALF,
+    CAN_HEIGHT,
+    CAN_INNER_RADIUS,
+    CAN_WALL,
+    CAN_XY,
+    Layout,
+)
+
+__all__ = ["CAMERAS", "CAN_SEGMENTS", "HIDDEN_Z", "build_model", "apply_layout", "geom_groups"]
+
+CAMERAS: tuple[str, ...] = ("top", "wrist")
+CAN_SEGMENTS = 16
+HIDDEN_Z = -0.5  # items not in the scene stand under the table
+_TABLE_HALF = (0.45, 0.45, 0.02)
+
+
+def _add_can(world: Any, mujoco: Any) -> None:
+    can = world.add_body(name="can", pos=[*CAN_XY, 0.0])
+    grey = [0.62, 0.64, 0.66, 1]
+    r = CAN_INNER_RADIUS + CAN_WALL / 2
+    half_w = np.pi * r / CAN_SEGMENTS + 0.001
+    for k in range(CAN_SEGMENTS):
+        a = 2 * np.pi * k / CAN_SEGMENTS
+        can.add_geom(name=f"can_wall{k}", type=mujoco.mjtGeom.mjGEOM_BOX, size=[CAN_WALL / 2, half_w, CAN_HEIGHT / 2],
+                     pos=[r * np.cos(a), r * np.sin(a), CAN_HEIGHT / 2], quat=[np.cos(a / 2), 0, 0, np.sin(a / 2)],
+                     rgba=grey, friction=[0.8, 0.005, 0.0001])
+    can.add_geom(name="can_bottom", type=mujoco.mjtGeom.mjGEOM_CYLINDER, size=[CAN_INNER_RADIUS + CAN_WALL, 0.002, 0],
+                 pos=[0, 0, 0.002], rgba=grey)
+
+
+def _add_items(spec: Any, world: Any, mujoco: Any) -> None:
+    from afa.sim.so101.items import ITEMS, TEXTURES
+
+    for name, (builtin, rgb1, rgb2, _) in TEXTURES.items():
+        spec.add_texture(name=f"tex_{name}", type=mujoco.mjtTexture.mjTEXTURE_CUBE,
+                         builtin=getattr(mujoco.mjtBuiltin, f"mjBUILTIN_{builtin.upper()}"),
+                         rgb1=list(rgb1), rgb2=list(rgb2), width=64, height=64)
+        mat = spec.add_material(name=f"mat_{name}")
+        mat.textures[mujoco.mjtTextureRole.mjTEXROLE_RGB] = f"tex_{name}"
+    for k, item in enumerate(ITEMS):
+        body = world.add_body(name=f"item{k}_{item.name}", pos=[0, 0, HIDDEN_Z])
+        for j, part in enumerate(item.parts):
+            g = body.add_geom(name=f"item{k}_{j}", type=getattr(mujoco.mjtGeom, f"mjGEOM_{part.geom.upper()}"),
+                              size=[*part.size, 0, 0][:3], pos=list(part.pos), rgba=list(part.rgba),
+                              contype=0, conaffinity=0)
+            g.alt.type = mujoco.mjtOrientation.mjORIENTATION_EULER
+            g.alt.euler = list(part.euler)
+            if part.texture:
+                g.material = f"mat_{part.texture}"
+
+
+def _add_cameras(spec: Any, world: Any) -> None:
+    import mujoco
+
+    # top-down, image up = away from the base (+x), image right = -y (the can, at +y, is on the left)
+    world.add_camera(name="top", pos=[0.12, 0.06, 0.62], xyaxes=[0, -1, 0, 1, 0, 0], fovy=58)
+    site = next(s for s in spec.sites if s.name == "gripperframe")
+    q_site = np.asarray(site.quat, np.float64)
+    r_site = np.zeros(9)
+    mujoco.mju_quat2Mat(r_site, q_site)
+    # in the site frame (+x out along the jaws, +z from the fixed towards the moving jaw): 8 cm behind the
+    # fingertips, 3 cm outside the fixed jaw, looking along +x tilted 15 degrees towards the jaws' middle
+    tilt = np.deg2rad(15.0)
+    look = np.array([np.cos(tilt), 0.0, np.sin(tilt)])
+    up = np.array([-np.sin(tilt), 0.0, np.cos(tilt)])
+    cam = np.column_stack([np.cross(up, -look), up, -look])  # camera x, y, z (it looks along -z)
+    q_cam, q = np.zeros(4), np.zeros(4)
+    mujoco.mju_mat2Quat(q_cam, cam.ravel())
+    mujoco.mju_mulQuat(q, q_site, q_cam)
+    pos = np.asarray(site.pos) + r_site.reshape(3, 3) @ np.array([-0.08, 0.0, -0.03])
+    gripper = next(b for b in spec.bodies if b.name == "gripper")
+    gripper.add_camera(name="wrist", pos=pos.tolist(), quat=q.tolist(), fovy=70)
+
+
+@functools.lru_cache(maxsize=2)
+def build_model(decimated: bool = True) -> Any:
+    """The compiled twin (cached per process; ``decimated=False`` draws the original meshes)."""
+    import mujoco
+
+    from afa.sim.so101.assets import arm_spec
+
+    spec = arm_spec(decimated)
+    spec.option.timestep = 0.002
+    spec.option.noslip_iterations = 5
+    spec.visual.headlight.ambient = [0.35, 0.35, 0.35]
+    spec.visual.headlight.diffuse = [0.3, 0.3, 0.3]
+    spec.visual.quality.shadowsize = 0
+    spec.visual.global_.offwidth, spec.visual.global_.offheight = 640, 480
+    for g in spec.geoms:  # the package's jaw_pads option: pads collide like every other geom
+        if g.name in ("fixed_jaw_pad", "moving_jaw_pad"):
+            g.contype, g.conaffinity = 1, 1
+    world = spec.worldbody
+    world.add_geom(name="floor", type=mujoco.mjtGeom.mjGEOM_PLANE, size=[2, 2, 0.1], pos=[0, 0, -0.75],
+                   rgba=[0.3, 0.3, 0.32, 1])
+    world.add_geom(name="table", type=mujoco.mjtGeom.mjGEOM_BOX, size=list(_TABLE_HALF),
+                   pos=[0.1, 0.05, -_TABLE_HALF[2]], rgba=[0.72, 0.58, 0.42, 1])
+    world.add_light(name="key", pos=[0.1, 0.05, 1.5], dir=[0, 0, -1], diffuse=[0.8, 0.8, 0.8],
+                    castshadow=False, directional=True)
+    box = world.add_body(name="box", pos=[0.22, 0, BOX_HALF])
+    box.add_freejoint(name="box")
+    box.add_geom(name="box", type=mujoco.mjtGeom.mjGEOM_BOX, size=[BOX_HALF] * 3, mass=0.03,
+                 rgba=[0.1, 0.25, 0.85, 1], friction=[1.0, 0.005, 0.0001])
+    _add_can(world, mujoco)
+    _add_items(spec, world, mujoco)
+    _add_cameras(spec, world)
+    return spec.compile()
+
+
+def geom_groups(model: Any) -> dict[str, np.ndarray]:
+    """Geom ids of the robot, the box, the can and the items (for masks)."""
+    import mujoco
+
+    names = [mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_GEOM, i) or "" for i in range(model.ngeom)]
+    body = model.geom_bodyid
+    world_static = {"floor", "table"}
+    robot = [i for i in range(model.ngeom) if body[i] != 0 and not names[i].startswith(("box", "can", "item"))
+             and names[i] not in world_static]
+    pick = {
+        "robot": robot,
+        "box": [i for i, n in enumerate(names) if n == "box"],
+        "can": [i for i, n in enumerate(names) if n.startswith("can")],
+        "items": [i for i, n in enumerate(names) if n.startswith("item")],
+    }
+    return {k: np.asarray(v, np.int64) for k, v in pick.items()}
+
+
+def apply_layout(model: Any, data: Any, layout: Layout) -> None:
+    """Put the box, the items and the light of ``layout`` into ``model``/``data`` (arm at home, at rest)."""
+    import mujoco
+
+    from afa.sim.so101.items import ITEMS
+
+    mujoco.mj_resetData(model, data)
+    for k in range(len(ITEMS)):
+        model.body(f"item{k}_{ITEMS[k].name}").pos[:] = (0, 0, HIDDEN_Z)
+    for p in layout.items:
+        b = model.body(f"item{p.item}_{ITEMS[p.item].name}")
+        b.pos[:] = (p.x, p.y, 0.0)
+        b.quat[:] = (np.cos(p.yaw / 2), 0, 0, np.sin(p.yaw / 2))
+    key = model.light("key")
+    key.dir[:] = layout.light.direction
+    key.diffuse[:] = layout.light.diffuse
+    model.vis.headlight.ambient[:] = layout.light.ambient
+    adr = model.jnt_qposadr[model.joint("box").id]
+    data.qpos[adr : adr + 3] = (*layout.box_xy, BOX_HALF)
+    data.qpos[adr + 3 : adr + 7] = (np.cos(layout.box_yaw / 2), 0, 0, np.sin(layout.box_yaw / 2))
+    mujoco.mj_forward(model, data)
