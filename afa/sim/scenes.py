@@ -103,6 +103,64 @@ def light_position_sweep(cfg: EnvConfig, seed: int = 0) -> dict[str, list[np.nda
     return out
 
 
+def _scene_args(env_cfgs: EnvConfig | Sequence[EnvConfig], domains: Sequence[str] | None,
+                n_per_domain: int) -> tuple[list[EnvConfig], list[str]]:  # fmt: skip
+    """The task configs and domains of :func:`draw_scenes`, checked."""
+    from afa.sim.metaworld.perturb import DOMAINS
+
+    cfgs = [env_cfgs] if isinstance(env_cfgs, EnvConfig) else list(env_cfgs)
+    if not cfgs:
+        raise ValueError("draw_scenes needs at least one EnvConfig")
+    domains = list(DOMAINS if domains is None else domains)
+    bad = [d for d in domains if d not in DOMAINS]
+    if bad or not domains:
+        raise ValueError(f"domains must be a non-empty subset of {list(DOMAINS)}, got {domains}")
+    if n_per_domain < 1:
+        raise ValueError(f"n_per_domain must be >= 1, got {n_per_domain}")
+    return cfgs, domains
+
+
+def _draw_task_rows(tops: Sequence, bottoms: Sequence, cfg: EnvConfig, domains: list[str], n_per_domain: int,
+                    seed: int) -> None:  # fmt: skip
+    """One task's two rows: its scenes of every domain, and under each the simulator mask."""
+    log.info("fig_scenes: rendering %s", cfg.task)
+    for j, (title, image, mask, dmask) in enumerate(_frames(cfg, domains, n_per_domain, seed)):
+        top, bottom = tops[j], bottoms[j]
+        top.imshow(image)
+        top.set_title(title, fontsize=7)
+        bottom.imshow(overlay_mask(image, mask, distractors=dmask))
+    tops[0].text(-0.08, 0.5, cfg.task, fontsize=8, rotation=90, va="center", ha="right",
+                 transform=tops[0].transAxes)  # fmt: skip
+    bottoms[0].text(-0.08, 0.5, "simulator mask", fontsize=7, rotation=90, va="center", ha="right",
+                    transform=bottoms[0].transAxes)  # fmt: skip
+
+
+def _draw_sweep_rows(rows: Sequence, cfg: EnvConfig, seed: int) -> None:
+    """The light-position sweep of one task: a row of directional lights, a row of spot lights."""
+    log.info("fig_scenes: light-position sweep on %s", cfg.task)
+    sweep = light_position_sweep(cfg, seed)
+    for k, (kind, frames) in enumerate(sweep.items()):
+        axes = rows[k]
+        ref = frames[0].astype(int)
+        for j, (p, frame) in enumerate(zip(SWEEP_POSITIONS, frames)):
+            ax = axes[j]
+            ax.imshow(frame)
+            mad = np.abs(frame.astype(int) - ref).mean()
+            ax.set_title(f"{kind} lights at {p}\n|diff| to first {mad:.1f}", fontsize=6)
+        axes[0].text(-0.08, 0.5, f"{kind} lights", fontsize=7, rotation=90, va="center", ha="right",
+                     transform=axes[0].transAxes)  # fmt: skip
+
+
+def _mask_legend(fig) -> None:
+    """The legend of the mask colours, at the bottom of the figure."""
+    from matplotlib.patches import Patch
+
+    handles = [
+        Patch(color=MASK_COLOURS[i] / 255, label=name) for i, name in enumerate(("scene", "robot", "object"))
+    ] + [Patch(color=DISTRACTOR_COLOUR / 255, label="distractor (labelled scene)")]
+    fig.legend(handles=handles, loc="lower center", ncol=4, fontsize=8, frameon=False)
+
+
 def draw_scenes(
     env_cfgs: EnvConfig | Sequence[EnvConfig],
     out_pdf: str | os.PathLike,
@@ -126,51 +184,17 @@ def draw_scenes(
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    from afa.sim.metaworld.perturb import DOMAINS
-
-    cfgs = [env_cfgs] if isinstance(env_cfgs, EnvConfig) else list(env_cfgs)
-    if not cfgs:
-        raise ValueError("draw_scenes needs at least one EnvConfig")
-    domains = list(DOMAINS if domains is None else domains)
-    bad = [d for d in domains if d not in DOMAINS]
-    if bad or not domains:
-        raise ValueError(f"domains must be a non-empty subset of {list(DOMAINS)}, got {domains}")
-    if n_per_domain < 1:
-        raise ValueError(f"n_per_domain must be >= 1, got {n_per_domain}")
+    cfgs, domains = _scene_args(env_cfgs, domains, n_per_domain)
     ncol = max(sum(1 if d == "id" else n_per_domain for d in domains), len(SWEEP_POSITIONS) if light_sweep else 1)
     nrow = 2 * len(cfgs) + (2 if light_sweep else 0)
     fig, axes = plt.subplots(nrow, ncol, figsize=(1.8 * ncol, 1.85 * nrow + 0.3), squeeze=False)
     for ax in axes.flat:
         ax.axis("off")
     for t, cfg in enumerate(cfgs):
-        log.info("fig_scenes: rendering %s", cfg.task)
-        for j, (title, image, mask, dmask) in enumerate(_frames(cfg, domains, n_per_domain, seed)):
-            top, bottom = axes[2 * t, j], axes[2 * t + 1, j]
-            top.imshow(image)
-            top.set_title(title, fontsize=7)
-            bottom.imshow(overlay_mask(image, mask, distractors=dmask))
-        axes[2 * t, 0].text(-0.08, 0.5, cfg.task, fontsize=8, rotation=90, va="center", ha="right",
-                            transform=axes[2 * t, 0].transAxes)  # fmt: skip
-        axes[2 * t + 1, 0].text(-0.08, 0.5, "simulator mask", fontsize=7, rotation=90, va="center", ha="right",
-                                transform=axes[2 * t + 1, 0].transAxes)  # fmt: skip
+        _draw_task_rows(axes[2 * t], axes[2 * t + 1], cfg, domains, n_per_domain, seed)
     if light_sweep:
-        log.info("fig_scenes: light-position sweep on %s", cfgs[0].task)
-        sweep = light_position_sweep(cfgs[0], seed)
-        for k, (kind, frames) in enumerate(sweep.items()):
-            row = 2 * len(cfgs) + k
-            ref = frames[0].astype(int)
-            for j, (p, frame) in enumerate(zip(SWEEP_POSITIONS, frames)):
-                ax = axes[row, j]
-                ax.imshow(frame)
-                mad = np.abs(frame.astype(int) - ref).mean()
-                ax.set_title(f"{kind} lights at {p}\n|diff| to first {mad:.1f}", fontsize=6)
-            axes[row, 0].text(-0.08, 0.5, f"{kind} lights", fontsize=7, rotation=90, va="center", ha="right",
-                              transform=axes[row, 0].transAxes)  # fmt: skip
-    handles = [
-        matplotlib.patches.Patch(color=MASK_COLOURS[i] / 255, label=name)
-        for i, name in enumerate(("scene", "robot", "object"))
-    ] + [matplotlib.patches.Patch(color=DISTRACTOR_COLOUR / 255, label="distractor (labelled scene)")]
-    fig.legend(handles=handles, loc="lower center", ncol=4, fontsize=8, frameon=False)
+        _draw_sweep_rows(axes[2 * len(cfgs) :], cfgs[0], seed)
+    _mask_legend(fig)
     fig.suptitle("Fig. 3 (extended): scenes of every evaluation domain", fontsize=9)
     fig.tight_layout(rect=(0, 0.03, 1, 0.98))
     with atomic_path(out_pdf) as tmp:
