@@ -11,8 +11,8 @@ def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(prog="python -m afa.pvr", description=__doc__)
     p.add_argument("--weights-dir", default="resources/weights")
     sub = p.add_subparsers(dest="cmd", required=True)
-    sub.add_parser("list", help="print the PVR zoo and whether each weight file is present")
-    f = sub.add_parser("fetch", help="download and verify weight files (needs internet)")
+    sub.add_parser("list", help="print the PVR zoo and each weight file's lock state (locked, unlocked, absent)")
+    f = sub.add_parser("fetch", help="download, verify and lock weight files (needs internet)")
     f.add_argument("names", nargs="+")
     args = p.parse_args(argv)
     if args.cmd == "list":

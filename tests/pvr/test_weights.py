@@ -141,7 +141,8 @@ def _write(tmp_path, name, obj, suffix, sha="computed"):
     return path, manifest, digest
 
 
-@pytest.mark.parametrize("name", VITS + R50)
+# dino, dinov2, mocov2 and swav: rebuilt from the publishers' own key lists in test_key_lists.py
+@pytest.mark.parametrize("name", [n for n in VITS + R50 if n not in ("dino", "dinov2", "mocov2", "swav")])
 def test_publisher_layout_loads_identically(name, built, shallow, image, tmp_path):
     src = shallow(name) if name in VITS else built(name)
     sd = _perturbed_state(src)

@@ -4,13 +4,13 @@ localrules:
 
 
 rule weights:
-    """Fetch and verify the weights of every configured PVR (needs internet): `snakemake weights`."""
+    """Fetch, verify and lock the weights of every configured PVR (needs internet): `snakemake weights`; sha256, size and revision go to resources/weights/weights.lock.yaml."""
     input:
         all_weight_files(),
 
 
 rule fetch_weight:
-    """Download one weight file to a temporary name, verify its sha256, then rename it."""
+    """Download one weight file to a temporary name, verify it (manifest or lock), rename it, record it in the lock."""
     output:
         protected(weights_target()),
     log:

@@ -1,4 +1,4 @@
-"""Rule fetch_weight: download one PVR weight file, verify its sha256, rename it into place."""
+"""Rule fetch_weight: download one PVR weight file, verify it, rename it into place, record it in the weights lock."""
 
 from pathlib import Path
 
