@@ -9,6 +9,7 @@ import subprocess
 import numpy as np
 import pandas as pd
 import pytest
+from scipy import stats as sps
 
 from afa.core import stats
 from afa.io import display_label
@@ -85,11 +86,14 @@ def test_table_columns_and_values(tables, rollout_csvs):
     for _, r in disk.iterrows():
         domains = report.AGG_DOMAINS[r.domain]
         m = _expected_matrix(rollout_csvs, r.pvr, r.pooling, domains)
-        # IQM of the (seeds x tasks) matrix, computed independently with scipy via rliable
+        # the headline: IQM per task (scipy's trimmed mean over seeds), averaged across tasks (the paper's)
         from rliable import metrics
 
-        assert r.iqm == pytest.approx(metrics.aggregate_iqm(m))
+        assert r.iqm == approx6(np.mean([sps.trim_mean(m[:, j], 0.25) for j in range(m.shape[1])]))
         assert r.ci_low <= r.iqm + 1e-9 and r.iqm <= r.ci_high + 1e-9
+        # beside it, labelled: rliable's pooled IQM of the (seeds x tasks) matrix, and the mean
+        assert r.iqm_pooled == approx6(metrics.aggregate_iqm(m))
+        assert r["mean"] == approx6(m.mean())
 
 
 def test_ood_pools_lighting_and_texture(tables, rollout_csvs):
@@ -97,7 +101,8 @@ def test_ood_pools_lighting_and_texture(tables, rollout_csvs):
     m_l = _expected_matrix(rollout_csvs, "efficientnet_lite0", "afa", ["lighting"])
     m_t = _expected_matrix(rollout_csvs, "efficientnet_lite0", "afa", ["texture"])
     row = table[(table.pvr == "efficientnet_lite0") & (table.pooling == "afa") & (table.domain == "ood")].iloc[0]
-    assert row.iqm == pytest.approx(stats.iqm((m_l + m_t) / 2))  # equal rollouts per domain
+    assert row.iqm == pytest.approx(stats.task_iqm((m_l + m_t) / 2))  # equal rollouts per domain
+    assert row.iqm_pooled == pytest.approx(stats.iqm((m_l + m_t) / 2))
 
 
 def test_intervals_match_rliable(tables, rollout_csvs):
@@ -109,6 +114,11 @@ def test_intervals_match_rliable(tables, rollout_csvs):
     m = _expected_matrix(rollout_csvs, "efficientnet_lite0", "ss", ["id"])
     np.random.seed(0)  # rliable's bootstrap ignores random_state for the draws: seed the global state
     _, ci = rly.get_interval_estimates({"m": m}, lambda x: np.array([metrics.aggregate_iqm(x)]), reps=8000)
+    assert row.pooled_low == pytest.approx(ci["m"][0, 0], abs=0.03)
+    assert row.pooled_high == pytest.approx(ci["m"][1, 0], abs=0.03)
+    # the paper's statistic through rliable's bootstrap: per-task trimmed means averaged across tasks
+    np.random.seed(0)
+    _, ci = rly.get_interval_estimates({"m": m}, lambda x: np.array([sps.trim_mean(x, 0.25, axis=0).mean()]), reps=8000)
     assert row.ci_low == pytest.approx(ci["m"][0, 0], abs=0.03)
     assert row.ci_high == pytest.approx(ci["m"][1, 0], abs=0.03)
 
@@ -249,9 +259,9 @@ def test_a_column_per_domain_and_all_ood(wide):
     assert report.agg_domains(["id", "lighting", "texture"]) == {k: report.AGG_DOMAINS[k] for k in ("id", "ood", "lighting", "texture")}
     row = t[(t.pvr == "efficientnet_lite0") & (t.pooling == "afa") & (t.domain == "all_ood")].iloc[0]
     m = _runs(paths, "efficientnet_lite0", "afa", ALL_DOMAINS[1:])
-    assert row.iqm == approx6(stats.iqm(m))
+    assert row.iqm_pooled == approx6(stats.iqm(m)) and row.iqm == approx6(stats.task_iqm(m))
     ood = t[(t.pvr == "efficientnet_lite0") & (t.pooling == "afa") & (t.domain == "ood")].iloc[0]
-    assert ood.iqm == approx6(stats.iqm(_runs(paths, "efficientnet_lite0", "afa", ["lighting", "texture"])))
+    assert ood.iqm == approx6(stats.task_iqm(_runs(paths, "efficientnet_lite0", "afa", ["lighting", "texture"])))
     md = (out / "t.md").read_text()
     header = md.splitlines()[next(i for i, ln in enumerate(md.splitlines()) if ln.startswith("| PVR"))]
     assert header == "| PVR | Policy | ID | OOD | Lighting | Texture | Distractors | Camera | Combined | All OOD |"
@@ -266,11 +276,12 @@ def test_paired_difference_against_an_independent_bootstrap(wide):
     paths, out = wide
     paired = pd.read_csv(out / "paired.csv")
     assert list(paired.columns) == list(report.PAIRED_COLUMNS)
+    assert set(zip(paired.treated, paired.baseline)) == {("afa", "global")} and (paired.stat == "mean").all()
     for domain, parts in (("ood", ["lighting", "texture"]), ("distractors", ["distractors"]), ("id", ["id"])):
         row = paired[(paired.pvr == "efficientnet_lite0") & (paired.domain == domain)].iloc[0]
         d = _runs(paths, "efficientnet_lite0", "afa", parts) - _runs(paths, "efficientnet_lite0", "global", parts)
         assert row["diff"] == approx6(d.mean())  # the mean of the paired differences
-        assert row["afa"] - row["raw"] == approx6(d.mean())
+        assert row["treated_value"] - row["baseline_value"] == approx6(d.mean())
         # rliable's stratified bootstrap of the mean of the difference matrix
         np.random.seed(0)
         _, ci = rly.get_interval_estimates({"d": d}, lambda x: np.array([np.mean(x)]), reps=8000)
@@ -302,11 +313,17 @@ def test_gain_ratio_and_averages_over_pretrained_pvrs(wide):
     avg = pd.read_csv(out / "avg.csv")
     assert list(avg.columns) == list(report.AVERAGE_COLUMNS)
     r = avg[(avg.pooling == "global") & (avg.domain == "id")].iloc[0]
-    means = [_runs(paths, p, "global", ["id"]).mean() for p in ("efficientnet_lite0", "efficientnet_lite1")]
-    assert r["mean"] == approx6(np.mean(means)) and r.n_pvrs == 2 and "random_vit_t16" not in r.pvrs
-    assert r.ci_low <= r["mean"] <= r.ci_high and r.ci_high > r.ci_low
+    mats = [_runs(paths, p, "global", ["id"]) for p in ("efficientnet_lite0", "efficientnet_lite1")]
+    assert r["mean"] == approx6(np.mean([m.mean() for m in mats])) and r.n_pvrs == 2 and "random_vit_t16" not in r.pvrs
+    # finding 3: the paper's average over PVRs is the mean of the per-PVR IQMs, the mean of means beside it
+    per_pvr_iqm = [np.mean([sps.trim_mean(m[:, j], 0.25) for j in range(m.shape[1])]) for m in mats]
+    assert r["iqm"] == approx6(np.mean(per_pvr_iqm))
+    assert r.ci_low <= r["iqm"] <= r.ci_high and r.ci_high > r.ci_low
+    assert r.mean_low <= r["mean"] <= r.mean_high
     md = (out / "t.md").read_text()
-    assert "## AFA minus raw PVR" in md and "## Averages the paper quotes" in md and "Gain ratio" in md
+    assert "## PVR+AFA minus PVR (points): MEAN of the paired differences" in md and "Gain ratio" in md
+    assert "## Averages the paper quotes: MEAN OVER PVRs OF EACH PVR'S IQM" in md
+    assert "mean over PVRs of each PVR's MEAN success (%) (not the paper's statistic)" in md
 
 
 def test_paired_bootstrap_keeps_the_pairing():
@@ -328,3 +345,86 @@ def test_plot_results_draws_all_ood(wide, tmp_path):
     except (FileNotFoundError, subprocess.CalledProcessError):
         pytest.skip("pdftotext not available")
     assert "All OOD" in txt
+
+
+# --------------------------------------------------------------------------------------------------
+# issue 20: the paper's statistics, flagged intervals, comparisons between poolings, capacity
+# --------------------------------------------------------------------------------------------------
+def test_headline_is_the_per_task_iqm_not_the_pooled_one(tmp_path):
+    # finding 4: two tasks that always fail, one that always succeeds: the pooled IQM trims the easy task
+    # away (1/6 after trimming 8 zeros and 4 ones by 3 each); the paper's IQM per task averaged is 1/3.
+    paths = []
+    for task, ok in zip(TASKS, (0, 0, 1)):
+        for seed in range(4):
+            path = tmp_path / "efficientnet_lite0" / "afa" / task / f"seed{seed}" / "rollouts.csv"
+            path.parent.mkdir(parents=True)
+            pd.DataFrame([dict(pvr="efficientnet_lite0", pooling="afa", task=task, seed=seed, domain="id", rollout=i,
+                               success=ok, steps=5, error="", scene="{}", random_init=0) for i in range(2)],
+                         columns=list(ROLLOUT_COLUMNS)).to_csv(path, index=False)  # fmt: skip
+            paths.append(path)
+    t = report.aggregate(paths, *(tmp_path / n for n in ("t.csv", "t.md", "pt.csv", "pt.md")), bootstrap_reps=50)
+    row = t.iloc[0]
+    assert row.iqm == pytest.approx(1 / 3) and row.iqm_pooled == pytest.approx(1 / 6)
+    md = (tmp_path / "t.md").read_text()
+    assert md.startswith("# Success rate (%): IQM per task, averaged across tasks (the paper's)")
+    assert "| EfficientNet-Lite0 | PVR+AFA | 33.3 [33.3, 33.3]\u2020 |" in md  # degenerate: every seed agrees
+    assert "pooled IQM over all seeds x tasks entries (rliable's; not the paper's statistic" in md
+
+
+def test_few_seed_intervals_are_flagged(tables):
+    # finding 2: 3 seeds per task; each interval says so instead of reading as certainty
+    out, table = tables
+    assert (table["flag"].str.contains("3 seeds: too few for a bootstrap interval")).all()
+    md = (out / "t.md").read_text()
+    assert "\u2020: the interval is degenerate" in md and "]\u2020 |" in md
+
+
+def test_comparisons_between_poolings(rollout_csvs, tmp_path):
+    # finding 6: SS vs AFA and TL vs AFA get the same paired bootstrap as AFA vs raw
+    names = ("t.csv", "t.md", "pt.csv", "pt.md")
+    report.aggregate(rollout_csvs, *(tmp_path / n for n in names), bootstrap_reps=500, out_paired_csv=tmp_path / "p.csv")
+    paired = pd.read_csv(tmp_path / "p.csv", keep_default_na=False)
+    assert set(zip(paired.treated, paired.baseline)) == {("afa", "global"), ("afa", "ss"), ("afa", "tl")}
+    for baseline in ("ss", "tl", "global"):
+        row = paired[(paired.pvr == "efficientnet_lite0") & (paired.domain == "ood") & (paired.baseline == baseline)]
+        row = row.iloc[0]
+        d = (_expected_matrix(rollout_csvs, "efficientnet_lite0", "afa", ["lighting", "texture"])
+             - _expected_matrix(rollout_csvs, "efficientnet_lite0", baseline, ["lighting", "texture"]))  # fmt: skip
+        assert row["diff"] == approx6(d.mean()) and row.ci_low <= row["diff"] <= row.ci_high
+        assert row.stat == "mean" and "3 seeds" in row.flag
+    md = (tmp_path / "t.md").read_text()
+    assert "## PVR+AFA minus PVR+SS (points)" in md and "## PVR+AFA minus PVR+TL (points)" in md
+    assert "Gain ratio PVR+AFA / PVR: ratio of MEAN success" in md
+
+
+def test_capacity_table_from_checkpoints(tmp_path):
+    # finding 8: the policy's input width differs by pooling; the report says by how much
+    import torch
+
+    from afa.policy import Policy, save_policy
+    from afa.policy.pooling import create_pooling
+    from afa.report.capacity import write_capacity_table
+
+    paths = []
+    for pooling, kw in (("global", {}), ("ss", {"keypoints": 32}), ("tl", {"num_tokens": 8}), ("afa", {})):
+        torch.manual_seed(0)
+        pol = Policy(create_pooling(pooling, 64, (4, 4), **kw), hidden=(16, 16, 16))
+        path = tmp_path / "r" / pooling / "t" / "seed0" / "policy.pt"
+        path.parent.mkdir(parents=True)
+        save_policy(path, pol, {"pvr": "efficientnet_lite0", "random_init": False})
+        paths.append(path)
+    rows = write_capacity_table(paths, tmp_path / "cap.md", tmp_path / "cap.csv")
+    by = {r["pooling"]: r for r in rows}
+    assert [r["pooling"] for r in rows] == ["global", "tl", "ss", "afa"]
+    assert by["global"]["out_features"] == 64 and by["afa"]["out_features"] == 64
+    assert by["ss"]["out_features"] == 64  # 2 x 32 keypoints
+    assert by["tl"]["out_features"] == 8 * 64
+    assert by["global"]["pooling_params"] == 0
+    for r in rows:  # every parameter is counted once: pooling + MLP (in -> 16 -> 16 -> 16 -> 4)
+        d = r["out_features"] + 4
+        mlp = d * 16 + 16 + 2 * (16 * 16 + 16) + 16 * 4 + 4
+        assert r["policy_params"] == r["pooling_params"] + mlp
+    md = (tmp_path / "cap.md").read_text()
+    assert "| EfficientNet-Lite0 | PVR+TL | 64 | 4x4 | 512 |" in md
+    assert list(pd.read_csv(tmp_path / "cap.csv").columns) == ["pvr", "label", "random_init", "pooling", "in_features",
+                                                               "grid", "out_features", "pooling_params", "policy_params"]

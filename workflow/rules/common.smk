@@ -201,6 +201,17 @@ def all_rollouts():
     )
 
 
+def report_policies():
+    """One trained policy per (PVR, pooling) for the capacity table (first task, first seed)."""
+    return expand(
+        "results/policies/{pvr}/{pooling}/{task}/seed{seed}/policy.pt",
+        pvr=PVRS,
+        pooling=POOLINGS,
+        task=TASKS[:1],
+        seed=SEEDS[:1],
+    )
+
+
 def all_metrics():
     return expand(
         "results/analysis/metrics/{pvr}/{pooling}/{task}/seed{seed}.csv",

@@ -4,10 +4,12 @@ localrules:
 
 
 rule report:
-    """IQM success with 95% stratified-bootstrap intervals per (PVR, pooling, domain), the paired AFA - raw
-    difference and the averages over PVRs; Fig. 4."""
+    """Success per (PVR, pooling, domain): IQM per task averaged across tasks (the paper's) with 95%
+    stratified-bootstrap intervals, the pooled IQM beside it; paired differences AFA - raw PVR, SS, TL; the
+    averages over PVRs; the capacity of each policy; Fig. 4."""
     input:
-        all_rollouts(),
+        rollouts=all_rollouts(),
+        policies=report_policies(),
     output:
         table="reports/table_success.csv",
         table_md="reports/table_success.md",
@@ -15,6 +17,8 @@ rule report:
         per_task_md="reports/table_success_per_task.md",
         paired="reports/table_success_paired.csv",
         averages="reports/table_success_averages.csv",
+        capacity="reports/table_capacity.md",
+        capacity_csv="reports/table_capacity.csv",
         fig=report(
             "reports/fig_results.pdf",
             caption="../report/fig_results.rst",

@@ -1,0 +1,92 @@
+"""What every table of the report shares: domains, labels, interval notes and Markdown cells."""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import numpy as np
+
+__all__ = ["AGG_DOMAINS", "ALL_OOD", "DOMAIN_LABELS", "INTERVALS_NOTE", "FLAG_MARK", "FLAG_NOTE", "agg_domains",
+           "pooling_label", "pooling_order", "pvr_label", "fmt_pct", "ci_cell", "md_table"]  # fmt: skip
+
+#: Aggregated domain -> the rollout domains it pools ("ood" is the paper's definition).
+AGG_DOMAINS: dict[str, tuple[str, ...]] = {
+    "id": ("id",),
+    "ood": ("lighting", "texture"),
+    "lighting": ("lighting",),
+    "texture": ("texture",),
+    "distractors": ("distractors",),
+    "camera": ("camera",),
+    "combined": ("combined",),
+}
+#: The aggregated domain that pools every evaluated non-``id`` family (see :func:`agg_domains`).
+ALL_OOD = "all_ood"
+DOMAIN_LABELS = {"id": "ID", "ood": "OOD", "lighting": "Lighting", "texture": "Texture", "distractors": "Distractors",
+                 "camera": "Camera", "combined": "Combined", ALL_OOD: "All OOD"}  # fmt: skip
+INTERVALS_NOTE = (
+    "Intervals: 95% percentile stratified bootstrap, seeds resampled with replacement within each task "
+    "(and within each PVR for averages over PVRs). They cover the run-to-run variation at these tasks, PVRs "
+    "and rollout counts: the training seed and what is drawn with it (object layouts of every domain, "
+    "scenes, action noise). They do not cover the choice of tasks or of PVRs, nor the finite number of "
+    "rollouts per run beyond what the seeds show."
+)
+#: Marks an interval that must not be read as certainty (``afa.core.stats.interval_flag``).
+FLAG_MARK = "\u2020"
+FLAG_NOTE = (f"{FLAG_MARK}: the interval is degenerate (every resample gave the same value) or rests on <= 3 "
+             "seeds per task; it shows how few runs there are, not that the value is certain.")  # fmt: skip
+
+
+def pvr_label(name: str) -> str:
+    """The registry's display label of a PVR (e.g. "DINOv2 ViT-B/14"); the name if it is not registered."""
+    try:
+        from afa.pvr import get_spec
+
+        return str(get_spec(name).label)
+    except Exception:  # noqa: BLE001 - a label is cosmetic; never fail a report on it
+        return name
+
+
+def pooling_label(name: str) -> str:
+    """A pooling's display label, owned by the pooling (the paper's: "PVR", "PVR+AFA")."""
+    from afa.policy.pooling import get_pooling
+
+    return get_pooling(name).label
+
+
+def pooling_order(values: Sequence[str]) -> list[str]:
+    """The poolings present, in the paper's order (each pooling's ``paper_order``)."""
+    from afa.policy.pooling import get_pooling
+
+    seen = list(dict.fromkeys(values))
+    return sorted(seen, key=lambda p: (get_pooling(p).paper_order, seen.index(p)))
+
+
+def agg_domains(present: Sequence[str]) -> dict[str, tuple[str, ...]]:
+    """The aggregated domains computable from the rollout domains ``present``, in table order.
+
+    ``all_ood`` pools every present domain other than ``id``; it is left out when that is just ``ood``.
+    """
+    have = set(present)
+    out = {d: parts for d, parts in AGG_DOMAINS.items() if set(parts) <= have}
+    ood_all = tuple(d for d in dict.fromkeys(present) if d != "id")
+    if ood_all and set(ood_all) != set(AGG_DOMAINS["ood"]):
+        out[ALL_OOD] = tuple(sorted(ood_all))
+    return out
+
+
+def fmt_pct(v: float) -> str:
+    return f"{100 * v:.1f}" if np.isfinite(v) else "-"
+
+
+def ci_cell(v: float, lo: float, hi: float, pct: bool = True, flag: str = "") -> str:
+    """``v [lo, hi]`` in percent (or 2 decimals), with :data:`FLAG_MARK` when ``flag`` is set."""
+    f = fmt_pct if pct else (lambda x: "-" if not np.isfinite(x) else f"{x:.2f}")
+    if not np.isfinite(v):
+        return "-"
+    return f"{f(v)} [{f(lo)}, {f(hi)}]" + (FLAG_MARK if isinstance(flag, str) and flag else "")
+
+
+def md_table(header: Sequence[str], body: Sequence[Sequence[str]]) -> str:
+    lines = ["| " + " | ".join(header) + " |", "|" + "|".join("---" for _ in header) + "|"]
+    lines += ["| " + " | ".join(r) + " |" for r in body]
+    return "\n".join(lines) + "\n"

@@ -1,0 +1,149 @@
+"""Comparisons between poolings (paired differences, the gain ratio) and the averages over PVRs.
+
+Both policies of a (PVR, task, seed) meet the same layouts and scenes at the same rollout index, so a
+difference between two poolings is paired per run: ``D[seed, task] = success_treated - success_baseline``.
+The paired tables report the **mean** of ``D`` (the mean of paired differences is exactly the difference of
+the two policies' mean success, so it reads as "points gained"; the IQM of differences is no difference of
+IQMs), with a 95% stratified bootstrap over seeds within tasks (the same draw for both policies). Pairs:
+:data:`COMPARISONS` (AFA against the raw PVR, Spatial Softmax and TokenLearner). The gain ratio is the ratio
+of **mean** success, AFA over the raw PVR (the paper's "up to 3x", OOD), from the same draws.
+
+The averages over pre-trained PVRs are, per pooling and domain, the mean over PVRs of each PVR's IQM
+(per task, averaged across tasks: the paper's 63.1% -> 66.4% in-domain), with the mean over PVRs of each PVR's
+mean success beside it; both from one bootstrap draw.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from typing import Any
+
+import numpy as np
+
+from afa.core import stats
+from afa.core.utils import stable_hash
+from afa.io import display_label
+from afa.report.common import DOMAIN_LABELS, FLAG_NOTE, ci_cell, md_table, pooling_label
+
+__all__ = ["COMPARISONS", "PAIRED_COLUMNS", "AVERAGE_COLUMNS", "MEAN_PVRS", "paired_rows", "average_rows",
+           "paired_markdown", "averages_markdown"]  # fmt: skip
+
+#: (treated, baseline) pooling pairs with a paired difference; the first is the paper's claim (AFA vs raw PVR).
+COMPARISONS: tuple[tuple[str, str], ...] = (("afa", "global"), ("afa", "ss"), ("afa", "tl"))
+PAIRED_COLUMNS = (
+    "pvr", "label", "random_init", "domain", "treated", "baseline", "stat", "treated_value", "baseline_value", "diff",
+    "ci_low", "ci_high", "ratio", "ratio_low", "ratio_high", "flag", "n_pvrs", "n_runs", "n_tasks",
+)  # fmt: skip
+AVERAGE_COLUMNS = ("pooling", "label", "domain", "n_pvrs", "pvrs", "iqm", "ci_low", "ci_high", "mean", "mean_low",
+                   "mean_high", "flag", "n_runs", "n_tasks")  # fmt: skip
+#: The ``pvr`` value of the paired rows that average over the pre-trained PVRs.
+MEAN_PVRS = "mean_pretrained"
+
+
+def paired_rows(mats: dict[tuple[str, str], np.ndarray], pvrs: Sequence[str], real: Sequence[str],
+                labels: dict[str, str], random_init: dict[str, Any], domain: str, reps: int,
+                seed: int) -> list[dict[str, Any]]:  # fmt: skip
+    """Paired rows of one domain, per comparison: one per PVR with both poolings, then their mean over real PVRs."""
+    out = []
+    for treated, baseline in COMPARISONS:
+        both = [p for p in pvrs if (p, treated) in mats and (p, baseline) in mats]
+        groups = [(p, [p]) for p in both]
+        if len([p for p in both if p in real]) > 1:
+            groups.append((MEAN_PVRS, [p for p in both if p in real]))
+        for name, members in groups:
+            key = ("paired", seed, name, domain) if baseline == "global" else ("paired", seed, name, domain, baseline)
+            r = stats.paired_bootstrap([mats[(p, treated)] for p in members], [mats[(p, baseline)] for p in members],
+                                       reps=reps, seed=stable_hash(*key), stat=stats.mean_score)  # fmt: skip
+            m0 = mats[(members[0], treated)]
+            out.append(dict(pvr=name, label=labels.get(name, "Mean over pre-trained PVRs"),
+                            random_init=bool(random_init.get(name, False)), domain=domain, treated=treated,
+                            baseline=baseline, stat="mean", treated_value=r["treated"], baseline_value=r["baseline"],
+                            diff=r["diff"], ci_low=r["ci_low"], ci_high=r["ci_high"], ratio=r["ratio"],
+                            ratio_low=r["ratio_low"], ratio_high=r["ratio_high"],
+                            flag=stats.interval_flag(m0.shape[0], r["ci_low"], r["ci_high"]), n_pvrs=len(members),
+                            n_runs=m0.shape[0], n_tasks=m0.shape[1]))  # fmt: skip
+    return out
+
+
+def average_rows(mats: dict[tuple[str, str], np.ndarray], poolings: Sequence[str], real: Sequence[str],
+                 domain: str, reps: int, seed: int) -> list[dict[str, Any]]:  # fmt: skip
+    """Per pooling, the mean over real PVRs of each PVR's IQM (the paper's) and of each PVR's mean success."""
+    out = []
+    for pooling in poolings:
+        members = [p for p in real if (p, pooling) in mats]
+        if not members:
+            continue
+        ms = [mats[(p, pooling)] for p in members]
+        s = stable_hash("average", seed, pooling, domain)
+        q = stats.paired_bootstrap(ms, ms, reps=reps, seed=s, stat=stats.task_iqm)
+        m = stats.paired_bootstrap(ms, ms, reps=reps, seed=s, stat=stats.mean_score)  # the same draws
+        out.append(dict(pooling=pooling, label=pooling_label(pooling), domain=domain, n_pvrs=len(members),
+                        pvrs=" ".join(members), iqm=q["treated"], ci_low=q["treated_low"], ci_high=q["treated_high"],
+                        mean=m["treated"], mean_low=m["treated_low"], mean_high=m["treated_high"],
+                        flag=stats.interval_flag(ms[0].shape[0], q["treated_low"], q["treated_high"]),
+                        n_runs=ms[0].shape[0], n_tasks=ms[0].shape[1]))  # fmt: skip
+    return out
+
+
+def _by_pvr(paired: Any, domains: Sequence[str], value: str, lo: str, hi: str, pct: bool) -> list[list[str]]:
+    body = []
+    for _pvr, g in paired.groupby("pvr", sort=False):
+        g = g.set_index("domain")
+        first = g.iloc[0]
+        name = display_label(first["label"], bool(first["random_init"]))
+        body.append([name, *[ci_cell(g.loc[d, value], g.loc[d, lo], g.loc[d, hi], pct, g.loc[d, "flag"] if pct else "")
+                             if d in g.index else "-" for d in domains]])  # fmt: skip
+    return body
+
+
+def paired_markdown(paired: Any) -> str:
+    """One table per comparison (difference of mean success, points), then the gain ratio of AFA over the raw PVR."""
+    if paired.empty:
+        return "\n## Paired differences between poolings\n\nNo PVR has two poolings of a comparison: no paired difference.\n"
+    domains = list(dict.fromkeys(paired["domain"]))
+    head = ["PVR", *[DOMAIN_LABELS.get(d, d) for d in domains]]
+    out = []
+    for treated, baseline in COMPARISONS:
+        sub = paired[(paired["treated"] == treated) & (paired["baseline"] == baseline)]
+        if sub.empty:
+            continue
+        t, b = pooling_label(treated), pooling_label(baseline)
+        out.append(
+            f"\n## {t} minus {b} (points): MEAN of the paired differences over seeds x tasks "
+            "[95% CI over training seeds, resampled within tasks, the same draw for both]\n\n"
+            f"Paired per run: {t} and {b} of the same PVR, task and seed met the same layouts and scenes at the "
+            "same rollout index. Statistic: the mean (the mean of paired differences equals the difference of "
+            "mean success), not the IQM of the success tables.\n\n"
+            + md_table(head, _by_pvr(sub, domains, "diff", "ci_low", "ci_high", True))
+        )
+    gain = paired[(paired["treated"] == "afa") & (paired["baseline"] == "global")]
+    if not gain.empty:
+        out.append("\n## Gain ratio PVR+AFA / PVR: ratio of MEAN success (the paper's \"up to 3x\" is OOD) "
+                   "[95% CI over training seeds]\n\n" + md_table(head, _by_pvr(gain, domains, "ratio", "ratio_low",
+                                                                                 "ratio_high", False)))  # fmt: skip
+    return "".join(out) + f"\n{FLAG_NOTE}\n"
+
+
+def averages_markdown(averages: Any) -> str:
+    if averages.empty:
+        return "\n## Averages over PVRs\n\nNo pre-trained (non-random-init) PVR: no average.\n"
+    domains = list(dict.fromkeys(averages["domain"]))
+    iqm_body, mean_body = [], []
+    for pooling, g in averages.groupby("pooling", sort=False):
+        g = g.set_index("domain")
+        lead = [pooling_label(pooling), str(int(g["n_pvrs"].max()))]
+        iqm_body.append(lead + [ci_cell(g.loc[d, "iqm"], g.loc[d, "ci_low"], g.loc[d, "ci_high"], flag=g.loc[d, "flag"])
+                                if d in g.index else "-" for d in domains])  # fmt: skip
+        mean_body.append(lead + [ci_cell(g.loc[d, "mean"], g.loc[d, "mean_low"], g.loc[d, "mean_high"])
+                                 if d in g.index else "-" for d in domains])  # fmt: skip
+    pvrs = " ".join(dict.fromkeys(" ".join(averages["pvrs"]).split()))
+    head = ["Policy", "PVRs", *[DOMAIN_LABELS.get(d, d) for d in domains]]
+    return (
+        "\n## Averages the paper quotes: MEAN OVER PVRs OF EACH PVR'S IQM (%) [95% CI over training seeds, "
+        "resampled within each PVR and task]\n\n"
+        "Each PVR's IQM per task averaged across tasks, then the mean over the pre-trained PVRs (the paper's "
+        f"in-domain average: 63.1% PVR, 66.4% PVR+AFA); random-init controls left out. PVRs: {pvrs}.\n\n"
+        + md_table(head, iqm_body)
+        + "\n### Beside it: mean over PVRs of each PVR's MEAN success (%) (not the paper's statistic) [95% CI, "
+        "the same draws]\n\n" + md_table(head, mean_body) + f"\n{FLAG_NOTE}\n"
+    )
