@@ -3,8 +3,10 @@
 ``n_envs`` environments, one slot each. A slot holds one rollout (domain, index) at a time; every step the
 scheduler batches the active slots' frames through ONE PVR forward and ONE policy forward, samples each
 slot's action from that rollout's own generator, steps the slots, and refills a slot whose rollout ended
-with the next pending rollout. Layouts and scenes are pure functions of the rollout and each rollout's
-actions come from a generator seeded by (seed, domain, rollout), so results do not depend on ``n_envs``.
+with the next pending rollout. Layouts are pure functions of (task, seed, rollout)
+(``afa.sim.metaworld.eval_layout_index``: every pooling of a seed meets the same layouts, other seeds meet
+others), scenes of (domain, task, seed, rollout), and each rollout's actions come from a generator seeded by
+(seed, domain, rollout), so results do not depend on ``n_envs``.
 """
 
 from __future__ import annotations
@@ -71,6 +73,12 @@ class SlotScheduler:
         self.keep_frames, self.frame_at = keep_frames, frame_steps(max_steps)
         self.t, self.bar = timings, bar
 
+    def layout_index(self, i: int) -> int:
+        """The ``"eval"`` episode index of rollout ``i``: a function of (seed, rollout), the same in every domain."""
+        from afa.sim.metaworld import eval_layout_index
+
+        return eval_layout_index(self.seed, i)
+
     def scene(self, domain: str, i: int) -> Any:
         from afa.sim.metaworld import sample_scene
 
@@ -98,7 +106,7 @@ class SlotScheduler:
             t0 = time.perf_counter()
             try:
                 slot.env.apply_scene(scene)
-                obs = slot.env.reset("eval", i)
+                obs = slot.env.reset("eval", self.layout_index(i))
             except Exception as exc:  # noqa: BLE001 - a simulator fault is a failed rollout, not a crash
                 slot.result.error = f"{type(exc).__name__}: {exc}"
                 slot.image = slot.proprio = None

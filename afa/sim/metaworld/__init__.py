@@ -9,7 +9,15 @@ from __future__ import annotations
 from typing import TYPE_CHECKING, Any
 
 from afa.sim.gl import ensure_gl_backend
-from afa.sim.metaworld.config import CAMERAS, MASK_LABELS, SPLITS, TASKS, EnvConfig, layout_seed
+from afa.sim.metaworld.config import (
+    CAMERAS,
+    MASK_LABELS,
+    SPLITS,
+    TASKS,
+    EnvConfig,
+    eval_layout_index,
+    layout_seed,
+)
 from afa.sim.metaworld.perturb import DOMAINS, Scene, sample_scene
 
 ensure_gl_backend()  # MUJOCO_GL=egl unless set: must happen before anything imports mujoco
@@ -17,7 +25,7 @@ ensure_gl_backend()  # MUJOCO_GL=egl unless set: must happen before anything imp
 if TYPE_CHECKING:
     from afa.sim.metaworld.env import Obs, VisuomotorEnv
 
-__all__ = ["DOMAINS", "Scene", "sample_scene", "TASKS", "CAMERAS", "SPLITS", "MASK_LABELS", "EnvConfig", "layout_seed", "VisuomotorEnv", "Obs"]
+__all__ = ["DOMAINS", "Scene", "sample_scene", "TASKS", "CAMERAS", "SPLITS", "MASK_LABELS", "EnvConfig", "layout_seed", "eval_layout_index", "VisuomotorEnv", "Obs"]
 
 
 def __getattr__(name: str) -> Any:

@@ -11,7 +11,7 @@ from typing import Any
 
 from afa.core.utils import stable_hash
 
-__all__ = ["TASKS", "CAMERAS", "SPLITS", "MASK_LABELS", "EnvConfig", "layout_seed"]
+__all__ = ["TASKS", "CAMERAS", "SPLITS", "MASK_LABELS", "EnvConfig", "layout_seed", "eval_layout_index"]
 
 #: The paper's 10 MetaWorld tasks (v3 names; the paper used v2).
 TASKS: tuple[str, ...] = (
@@ -94,3 +94,28 @@ def layout_seed(task: str, split: str, index: int) -> int:
         raise ValueError(f"episode index must be in [0, 2**30), got {index}")
     hi, lo = _SPLIT_BITS[split]
     return (hi << 62) | (stable_hash("layout", task) << 31) | (lo << 30) | int(index)
+
+
+#: Bits of the rollout in an evaluation layout index (the policy's seed takes the bits above).
+_ROLLOUT_BITS = 16
+
+
+def eval_layout_index(seed: int, rollout: int) -> int:
+    """The ``"eval"`` episode index of rollout ``rollout`` of a policy trained with ``seed``.
+
+    ``seed << 16 | rollout``: injective in (seed, rollout), so the layouts of a task are a function of
+    (task, seed, rollout). Every pooling (and every PVR) of one seed meets the same layouts at the same
+    rollout index (the pairing of the paired differences), while different seeds meet different layouts, so
+    the seed bootstrap sees layout variance in every domain, in-domain included. Seed 0 keeps the layouts
+    ``0, 1, ...`` (the analysis frames, which use seed 0's scenes, still show evaluation rollouts).
+
+    Raises:
+        ValueError: seed not in [0, 2**14) or rollout not in [0, 2**16).
+    """
+    seed, rollout = int(seed), int(rollout)
+    if not 0 <= rollout < 2**_ROLLOUT_BITS:
+        raise ValueError(f"rollout index must be in [0, {2**_ROLLOUT_BITS}), got {rollout}; lower eval.n_rollouts")
+    if not 0 <= seed < 2 ** (30 - _ROLLOUT_BITS):
+        raise ValueError(f"seed must be in [0, {2 ** (30 - _ROLLOUT_BITS)}) for the evaluation layouts, got {seed}; "
+                         "use smaller training seeds")  # fmt: skip
+    return (seed << _ROLLOUT_BITS) | rollout
