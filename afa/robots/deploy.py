@@ -16,6 +16,11 @@ Example (SO-101 with one OpenCV camera named like the dataset's ``observation.im
 
     python -m afa.robots.deploy --policy results/policies/dinov3/afa/pick_place/seed0/policy.pt \\
         --port /dev/ttyACM0 --camera-index 0 --dry-run
+
+The same loop drives the simulated SO-101 (``afa.robots.twin``; simulated time, no pacing)::
+
+    python -m afa.robots.deploy --robot twin --policy results/policies/efficientnet_lite0/afa/so101_twin/seed0/policy.pt \\
+        --domain ood --rollout 3
 """
 
 from __future__ import annotations
@@ -167,28 +172,49 @@ def make_so101(port: str, camera: str, camera_index: int | str, width: int | Non
                           'arm: pip install "lerobot[feetech]==0.6.1"') from err
 
 
-def main(argv: list[str] | None = None) -> None:
+def _parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="python -m afa.robots.deploy", description=__doc__.split("\n\n")[0])
     p.add_argument("--policy", required=True, help="policy.pt trained on an imported LeRobot dataset")
-    p.add_argument("--port", required=True, help="serial port of the SO-101 follower, e.g. /dev/ttyACM0")
+    p.add_argument("--robot", choices=("so101", "twin"), default="so101",
+                   help="so101: the follower on --port; twin: the simulated SO-101 (afa.robots.twin)")
+    p.add_argument("--port", default=None, help="serial port of the SO-101 follower, e.g. /dev/ttyACM0")
     p.add_argument("--robot-id", default="afa_so101", help="LeRobot calibration id of the arm")
     p.add_argument("--camera-index", default="0", help="OpenCV index or device path of the policy's camera")
     p.add_argument("--width", type=int, default=None)
     p.add_argument("--height", type=int, default=None)
-    p.add_argument("--steps", type=int, default=None, help="stop after this many steps (default: Ctrl-C)")
+    p.add_argument("--domain", default="id", help="twin: scene domain (id, distractors, lighting, ood)")
+    p.add_argument("--seed", type=int, default=0, help="twin: scene seed")
+    p.add_argument("--rollout", type=int, default=0, help="twin: scene rollout index")
+    p.add_argument("--steps", type=int, default=None, help="stop after this many steps (default: Ctrl-C; twin: 60)")
     p.add_argument("--dry-run", action="store_true", help="print actions, never send them")
     p.add_argument("--margin", type=float, default=0.0, help="widen the training action range by this fraction")
     p.add_argument("--max-step", type=float, default=None, help="largest move per step from the present position")
     p.add_argument("--weights-dir", default="resources/weights")
     p.add_argument("--device", default="cpu")
-    a = p.parse_args(argv)
+    return p
+
+
+def main(argv: list[str] | None = None) -> None:
+    a = _parser().parse_args(argv)
     logging.basicConfig(level=logging.INFO, format="%(asctime)s %(name)s %(message)s")
     runner = PolicyRunner.load(a.policy, a.weights_dir, a.device, a.margin, a.max_step)
-    index: int | str = int(a.camera_index) if a.camera_index.isdigit() else a.camera_index
-    robot = make_so101(a.port, runner.camera, index, a.width, a.height, runner.fps, a.robot_id)
+    if a.robot == "twin":
+        from afa.robots.twin import make_twin
+
+        size = {k: v for k, v in (("height", a.height), ("width", a.width)) if v}
+        robot = make_twin(a.domain, a.seed, a.rollout, cameras=(runner.camera,), **size)
+        steps, pace = a.steps or 60, {"sleep": lambda _s: None, "clock": lambda: 0.0}  # simulated time
+    else:
+        if not a.port:
+            raise SystemExit("--port is required with --robot so101 (the follower's serial port)")
+        index: int | str = int(a.camera_index) if a.camera_index.isdigit() else a.camera_index
+        robot = make_so101(a.port, runner.camera, index, a.width, a.height, runner.fps, a.robot_id)
+        steps, pace = a.steps, {}
     runner.check_robot(robot)
-    log.info("running %s at %d fps%s", a.policy, runner.fps, " (dry run)" if a.dry_run else "")
-    run_loop(robot, runner, runner.fps, a.steps, dry_run=a.dry_run)
+    log.info("running %s on %s at %d fps%s", a.policy, a.robot, runner.fps, " (dry run)" if a.dry_run else "")
+    run_loop(robot, runner, runner.fps, steps, dry_run=a.dry_run, **pace)
+    if a.robot == "twin" and robot.result is not None:
+        print(f"twin {a.domain} seed {a.seed} rollout {a.rollout}: {robot.result}")
 
 
 if __name__ == "__main__":

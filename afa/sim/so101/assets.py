@@ -3,10 +3,12 @@
 The arm's MJCF (``so101_new_calib.xml``: joints, ``sts3215`` position actuators, fingertip pads) and its
 13 STL meshes come from the installed package (``resources/so101/LICENSES.md`` records the source and
 licence). Rendering 322,564 faces per camera is what a CPU twin cannot afford, so the *visual* geoms
-(group 2) get copies of their meshes decimated by quadric error (``fast-simplification``) to
-``VISUAL_FACE_FRACTION`` of their faces; collision geoms (group 3, never drawn) keep the originals, so
-the physics is that of the package's model. The decimated meshes are made in memory, once per process
-(deterministic: the same input gives the same faces), and handed to MuJoCo as vertex/face arrays.
+(group 2) get copies of their meshes decimated by vertex clustering on a ``CLUSTER_CELL`` = 3 mm grid
+(``decimate``: 322,564 faces -> ~15,000, about 5%); collision geoms (group 3, never drawn) keep the
+originals, so the physics is that of the package's model. The decimated meshes are written once
+(``python -m afa.sim.so101.assets``, deterministic) to ``resources/so101/visual/`` and committed.
+(Quadric decimation with PyPI ``fast-simplification`` was tried first: it stops at ~20-30% of the faces on
+these CAD meshes, which leaves the top camera's frame ~5x slower.)
 """
 
 from __future__ import annotations
@@ -15,15 +17,14 @@ from pathlib import Path
 
 import numpy as np
 
-__all__ = ["JOINTS", "ARM_JOINTS", "VISUAL_FACE_FRACTION", "assets_dir", "read_stl", "decimate", "write_stl",
+__all__ = ["JOINTS", "ARM_JOINTS", "CLUSTER_CELL", "assets_dir", "read_stl", "decimate", "write_stl",
            "visual_dir", "write_visual_meshes", "arm_spec"]
 
 #: The follower's motors in LeRobot's order (``so101_follower``: ``{joint}.pos`` features).
 JOINTS: tuple[str, ...] = ("shoulder_pan", "shoulder_lift", "elbow_flex", "wrist_flex", "wrist_roll", "gripper")
 ARM_JOINTS: tuple[str, ...] = JOINTS[:5]
-#: Fraction of each visual mesh's faces kept (at least ``MIN_FACES``).
-VISUAL_FACE_FRACTION = 0.05
-MIN_FACES = 200
+#: Edge of the vertex-clustering cells of the visual meshes (m): 322,564 faces become ~15,000.
+CLUSTER_CELL = 0.003
 
 
 def assets_dir() -> Path:
@@ -66,17 +67,24 @@ def write_stl(path: str | Path, verts: np.ndarray, faces: np.ndarray) -> None:
         fh.write(rec.tobytes())
 
 
-def decimate(verts: np.ndarray, faces: np.ndarray, fraction: float = VISUAL_FACE_FRACTION):
-    """Quadric decimation towards ``fraction`` of the faces (it stops earlier where the topology forbids)."""
-    import fast_simplification
-
-    if not 0 < fraction <= 1:
-        raise ValueError(f"fraction must be in (0, 1], got {fraction}")
-    target = max(MIN_FACES, int(round(fraction * len(faces))))
-    if target >= len(faces):
-        return verts, faces
-    v, f = fast_simplification.simplify(verts.astype(np.float32), faces.astype(np.int32), target_count=target)
-    return np.asarray(v, np.float64), np.asarray(f, np.int64)
+def decimate(verts: np.ndarray, faces: np.ndarray, cell: float = CLUSTER_CELL) -> tuple[np.ndarray, np.ndarray]:
+    """Vertex clustering: vertices in one ``cell``-sized cube merge into their mean; faces that collapse or
+    repeat are dropped (each kept face keeps its winding, so its normal still points out)."""
+    if not cell > 0:
+        raise ValueError(f"cell must be > 0 m, got {cell}")
+    key = np.floor(np.asarray(verts, np.float64) / cell).astype(np.int64)
+    _, inv = np.unique(key, axis=0, return_inverse=True)
+    inv = inv.ravel()
+    count = np.bincount(inv)
+    merged = np.zeros((len(count), 3))
+    np.add.at(merged, inv, verts)
+    merged /= count[:, None]
+    f = inv[np.asarray(faces)]
+    f = f[(f[:, 0] != f[:, 1]) & (f[:, 1] != f[:, 2]) & (f[:, 0] != f[:, 2])]
+    _, first = np.unique(np.sort(f, axis=1), axis=0, return_index=True)
+    f = f[np.sort(first)]
+    used, f = np.unique(f, return_inverse=True)
+    return merged[used], f.reshape(-1, 3).astype(np.int64)
 
 
 def visual_dir() -> Path:
@@ -84,7 +92,7 @@ def visual_dir() -> Path:
     return Path(__file__).resolve().parents[3] / "resources" / "so101" / "visual"
 
 
-def write_visual_meshes(out_dir: str | Path | None = None, fraction: float = VISUAL_FACE_FRACTION) -> dict:
+def write_visual_meshes(out_dir: str | Path | None = None, cell: float = CLUSTER_CELL) -> dict:
     """Decimate every mesh of the package into ``out_dir`` (``python -m afa.sim.so101.assets``).
 
     Returns {mesh: (faces before, faces after)}.
@@ -94,7 +102,7 @@ def write_visual_meshes(out_dir: str | Path | None = None, fraction: float = VIS
     counts = {}
     for p in sorted((assets_dir() / "assets").glob("*.stl")):
         v, f = read_stl(p)
-        v2, f2 = decimate(v, f, fraction)
+        v2, f2 = decimate(v, f, cell)
         write_stl(out / p.name, v2, f2)
         counts[p.stem] = (len(f), len(f2))
     return counts

@@ -1,0 +1,137 @@
+"""The SO-101 twin's scene logic: layouts, clearance, scoring against hand-set states, units, IK, masks."""
+
+from __future__ import annotations
+
+import os
+
+import numpy as np
+import pytest
+
+os.environ.setdefault("MUJOCO_GL", "egl")
+
+from afa.sim.so101 import DOMAINS, JOINTS, TwinSim, sample_layout, score_of  # noqa: E402
+from afa.sim.so101.env import from_lerobot, to_lerobot  # noqa: E402
+from afa.sim.so101.items import ITEMS  # noqa: E402
+from afa.sim.so101.layout import (  # noqa: E402
+    BOX_HALF,
+    BOX_RADIUS,
+    CAN_XY,
+    CLEARANCE,
+    MAX_DISTRACTORS,
+    path_keepout_distance,
+)
+
+
+@pytest.fixture(scope="module")
+def sim():
+    s = TwinSim(48, 48)
+    yield s
+    s.close()
+
+
+def test_layouts_are_pure_functions_and_share_box_poses_across_domains():
+    for d in DOMAINS:
+        assert sample_layout(d, 3, 7) == sample_layout(d, 3, 7)
+    a, b = sample_layout("id", 0, 0), sample_layout("ood", 0, 0)
+    assert (a.box_angle, a.box_yaw) == (b.box_angle, b.box_yaw) and not a.items and b.items
+    assert sample_layout("id", 0, 1).box_angle != a.box_angle and sample_layout("id", 1, 0).box_angle != a.box_angle
+    assert np.linalg.norm(a.box_xy) == pytest.approx(BOX_RADIUS)
+    with pytest.raises(ValueError, match="unknown twin domain"):
+        sample_layout("night", 0, 0)
+    with pytest.raises(ValueError, match="seed"):
+        sample_layout("id", -1, 0)
+
+
+def test_ood_items_are_distinct_and_clear_of_box_can_and_path():
+    assert len(ITEMS) == 20 and len({i.name for i in ITEMS}) == 20
+    counts = []
+    for r in range(60):
+        lay = sample_layout("ood", 0, r)
+        counts.append(len(lay.items))
+        assert 1 <= len(lay.items) <= MAX_DISTRACTORS
+        assert len({p.item for p in lay.items}) == len(lay.items)
+        for p in lay.items:
+            xy, rad = np.array([p.x, p.y]), ITEMS[p.item].radius
+            assert np.linalg.norm(xy - lay.box_xy) >= CLEARANCE + rad + BOX_HALF
+            assert np.linalg.norm(xy - np.asarray(CAN_XY)) >= CLEARANCE + rad + 0.045
+            assert path_keepout_distance(xy, lay.box_xy) >= CLEARANCE + rad
+    assert max(counts) > 4  # up to 7 are placed
+
+
+def test_path_keepout_distance_against_hand_checked_points():
+    box = np.array([0.2, 0.0])
+    assert path_keepout_distance(np.array([0.1, 0.0]), box) == pytest.approx(0.0)  # on base -> box
+    assert path_keepout_distance(np.array([0.1, -0.05]), box) == pytest.approx(0.05)
+    assert path_keepout_distance(np.array([-0.05, 0.1]), box) == pytest.approx(0.05)  # 5 cm from can -> base
+
+
+def test_units_round_trip_and_gripper_scale(sim):
+    q = np.array([0.1, -0.2, 0.3, 1.0, -0.5, 0.4])
+    v = to_lerobot(sim.model, q)
+    assert v[:5] == pytest.approx(np.rad2deg(q[:5]))
+    assert from_lerobot(sim.model, v) == pytest.approx(q)
+    lo, hi = sim.model.actuator("gripper").ctrlrange
+    assert to_lerobot(sim.model, np.r_[np.zeros(5), lo])[5] == pytest.approx(0.0)
+    assert to_lerobot(sim.model, np.r_[np.zeros(5), hi])[5] == pytest.approx(100.0)
+
+
+def _put_box(sim, xyz):
+    import mujoco
+
+    a = sim.box_qadr
+    sim.data.qpos[a : a + 3] = xyz
+    sim.data.qpos[a + 3 : a + 7] = (1, 0, 0, 0)
+    sim.data.qvel[:] = 0
+    mujoco.mj_forward(sim.model, sim.data)
+
+
+def test_scores_of_hand_set_states(sim):
+    assert (score_of(False, False), score_of(True, False), score_of(True, True)) == (0.0, 0.5, 1.0)
+    hold = np.asarray(sim.joints)
+    # pushed along the table, never lifted: 0
+    sim.reset(sample_layout("id", 0, 0))
+    _put_box(sim, (0.15, -0.05, BOX_HALF))
+    sim.step(hold)
+    assert not sim.lifted and sim.score() == 0.0
+    # lifted, then dropped on the table outside the can: 0.5
+    _put_box(sim, (0.15, -0.05, 0.12))
+    sim.step(hold)
+    for _ in range(5):
+        sim.step(hold)
+    assert sim.lifted and not sim.placed() and sim.box_pos[2] == pytest.approx(BOX_HALF, abs=2e-3)
+    assert sim.score() == 0.5
+    # dropped into the can: 1
+    _put_box(sim, (*CAN_XY, 0.09))
+    for _ in range(6):
+        sim.step(hold)
+    assert sim.placed() and sim.score() == 1.0
+
+
+def test_ik_reaches_its_targets_by_forward_kinematics(sim):
+    import mujoco
+
+    from afa.sim.so101.expert import grasp_point, solve_ik
+
+    scratch = mujoco.MjData(sim.model)
+    site = sim.model.site("gripperframe").id
+    for target in ([0.2, -0.05, 0.03], [0.15, 0.15, 0.05], [0.0, 0.2, 0.07]):
+        q = solve_ik(sim.model, scratch, np.deg2rad([0, -20, 10, 90, 0]), np.array(target), np.array([0.0, 1.0]),
+                     iters=60)
+        assert grasp_point(sim.model, scratch) == pytest.approx(target, abs=1e-3)
+        approach = scratch.site_xmat[site].reshape(3, 3)[:, 0]
+        assert approach @ np.array([0, 0, -1.0]) > np.cos(np.deg2rad(3))
+
+
+def test_expert_completes_a_layout(sim):
+    from afa.sim.so101 import run_expert
+
+    score, steps = run_expert(sim, sample_layout("ood", 0, 2), 80)
+    assert score == 1.0 and steps < 80
+
+
+def test_masks_label_robot_box_can_and_items(sim):
+    sim.reset(sample_layout("ood", 0, 1))
+    m = sim.masks("top")
+    assert m.shape == (48, 48) and set(np.unique(m)) <= {0, 1, 2, 3, 4}
+    assert {1, 2, 3} <= set(np.unique(m))
+    assert tuple(f"{j}.pos" for j in JOINTS)[0] == "shoulder_pan.pos"
