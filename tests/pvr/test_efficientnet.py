@@ -41,8 +41,9 @@ def test_real_weights_classify_grace_hopper(k, sha_prefix, size, grid):
         logits = pvr.model.forward_head(pvr.model.forward_features(x))
     assert x.shape == (1, 3, size, size)
     top5 = logits.topk(5).indices[0].tolist()
-    # Lite1 ranks "comic book" first on this frame (fed whole, no crop), then suit and uniform
-    assert MILITARY_UNIFORM in top5 and len(CLOTHING & set(top5)) >= 3, top5
+    # mean = std = 0.5 (TF's normalisation): all three rank the uniform first on this frame (fed whole, no
+    # crop); Lite1's next four are comic book, bulletproof vest, pickelhaube, book jacket
+    assert top5[0] == MILITARY_UNIFORM and (k == 1 or len(CLOTHING & set(top5)) >= 3), top5
     if k == 0:
         assert {MORTARBOARD, ACADEMIC_GOWN} & set(top5), top5
     out = pvr.encode(images)
