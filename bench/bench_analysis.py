@@ -58,6 +58,8 @@ def main() -> None:
     masks = np.zeros((n, s, s), np.uint8)
     masks[:, : s // 3, s // 4 : s // 2] = 1
     masks[:, s // 2 : 2 * s // 3, s // 2 : 3 * s // 4] = 2
+    distractors = np.zeros((n, s, s), bool)  # a distractor block on the scene (label 0), as the frames files mark it
+    distractors[:, 3 * s // 4 :, : s // 4] = True
     proprio = rng.normal(size=(n, 4)).astype(np.float32)
     pvr = create_pvr(args.pvr, pretrained=False)
     policy = Policy(create_pooling("afa", pvr.embed_dim, pvr.grid)).eval()
@@ -85,7 +87,7 @@ def main() -> None:
     attn = frame_attention(feats, "query", policy, proprio, args.batch)
     t_fwd = timed(forward) / n
     t_afa = timed(afa_only) / n
-    t_metrics = timed(lambda: _per_frame_metrics(attn, masks, grid, 0.9)) / n
+    t_metrics = timed(lambda: _per_frame_metrics(attn, masks, grid, 0.9, distractors)) / n
     print(f"PVR {args.pvr} ({'random init' if pvr.random_init else 'pretrained'}), {n} frames {s}x{s}, "
           f"batch {args.batch}, {args.threads} threads, {attn.shape[1]} AFA heads, {attn.shape[2]} tokens")  # fmt: skip
     rows = [("PVR forward (encode, incl. CLS attention)", t_fwd), ("read the cached features (HDF5)", t_load),
