@@ -224,7 +224,7 @@ def test_efficientnet_lite_input_size_matches_torchvision_resize(name, size, ima
     pvr = built(name)
     ref = TF.resize(image.permute(0, 3, 1, 2).float(), [size, size], interpolation=InterpolationMode.BILINEAR,
                     antialias=True) / 255.0
-    ref = (ref - torch.tensor(IMAGENET_MEAN).view(1, 3, 1, 1)) / torch.tensor(IMAGENET_STD).view(1, 3, 1, 1)
+    ref = (ref - 0.5) / 0.5  # TF's EfficientNet-Lite normalisation (timm tf_efficientnet_lite cfgs)
     torch.testing.assert_close(pvr.preprocess(image), ref, rtol=1e-4, atol=1e-4)
 
 
