@@ -6,7 +6,7 @@ It is a ``lerobot.robots.Robot`` with the follower's observation and action feat
 real arm, drive it unchanged. ``connect`` builds the scene of (domain, seed, rollout)
 (``afa.sim.so101.layout``), ``send_action`` holds the six targets for one control period (0.1 s of
 simulated time), ``disconnect`` scores the episode (``result``: score 0 / 0.5 / 1, lifted, placed, steps).
-Only the cameras in ``config.cameras`` are rendered (a policy that sees one camera need not pay for two).
+Only the cameras in ``config.views`` are rendered (a policy that sees one camera need not pay for two).
 """
 
 from __future__ import annotations
@@ -33,7 +33,7 @@ class SO101TwinConfig(RobotConfig):
     rollout: int = 0
     height: int = 224
     width: int = 224
-    cameras: tuple[str, ...] = CAMERAS
+    views: tuple[str, ...] = CAMERAS  # the cameras rendered (LeRobot's ``cameras`` holds camera configs)
     calibration_dir: Path | None = field(default_factory=lambda: Path(tempfile.gettempdir()) / "afa_twin_calibration")
 
 
@@ -45,7 +45,7 @@ class SO101Twin(Robot):
 
     def __init__(self, config: SO101TwinConfig):
         super().__init__(config)
-        unknown = [c for c in config.cameras if c not in CAMERAS]
+        unknown = [c for c in config.views if c not in CAMERAS]
         if unknown:
             raise ValueError(f"the twin has cameras {list(CAMERAS)}, not {unknown}")
         self.config = config
@@ -56,7 +56,7 @@ class SO101Twin(Robot):
 
     @property
     def observation_features(self) -> dict:
-        cams = {c: (self.config.height, self.config.width, 3) for c in self.config.cameras}
+        cams = {c: (self.config.height, self.config.width, 3) for c in self.config.views}
         return {**{f"{j}.pos": float for j in JOINTS}, **cams}
 
     @property
@@ -93,7 +93,7 @@ class SO101Twin(Robot):
     def get_observation(self) -> dict[str, Any]:
         sim = self._need()
         obs: dict[str, Any] = {f"{j}.pos": float(v) for j, v in zip(JOINTS, sim.joints)}
-        for cam in self.config.cameras:
+        for cam in self.config.views:
             obs[cam] = sim.render(cam)
         if self.keep_frames:
             self.frames.append(obs["top"] if "top" in obs else sim.render("top"))
@@ -120,7 +120,7 @@ def make_twin(domain: str = "id", seed: int = 0, rollout: int = 0, cameras: tupl
     """The twin at the scene of (domain, seed, rollout), through LeRobot's ``make_robot_from_config``."""
     from lerobot.robots import make_robot_from_config
 
-    cfg = SO101TwinConfig(domain=domain, seed=seed, rollout=rollout, cameras=tuple(cameras), height=height,
+    cfg = SO101TwinConfig(domain=domain, seed=seed, rollout=rollout, views=tuple(cameras), height=height,
                           width=width)
     try:
         return make_robot_from_config(cfg)

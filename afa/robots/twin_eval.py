@@ -34,11 +34,12 @@ COLUMNS = ("pvr", "pooling", "seed", "domain", "rollout", "score", "lifted", "pl
 _LABEL = {"global": "PVR", "afa": "PVR+AFA"}
 
 
-def _rollout(runner: Any, domain: str, seed: int, rollout: int, max_steps: int, keep_frames: bool) -> Any:
+def _rollout(runner: Any, domain: str, seed: int, rollout: int, max_steps: int, keep_frames: bool,
+             size: tuple[int, int]) -> Any:
     from afa.robots.deploy import run_loop
     from afa.robots.twin import make_twin
 
-    robot = make_twin(domain, seed, rollout, cameras=(runner.camera,))
+    robot = make_twin(domain, seed, rollout, cameras=(runner.camera,), height=size[0], width=size[1])
     robot.keep_frames = keep_frames
     runner.check_robot(robot)
     run_loop(robot, runner, runner.fps, max_steps, clock=lambda: 0.0, sleep=lambda _s: None, echo=log.info)
@@ -47,11 +48,13 @@ def _rollout(runner: Any, domain: str, seed: int, rollout: int, max_steps: int, 
 
 def evaluate_twin(policy_paths: Sequence[str | os.PathLike], domains: Sequence[str], n_rollouts: int,
                   max_steps: int, out_csv: str | os.PathLike, weights_dir: str = "resources/weights",
-                  strip_dir: str | os.PathLike | None = None) -> list[dict[str, Any]]:
+                  strip_dir: str | os.PathLike | None = None, height: int = 224,
+                  width: int = 224) -> list[dict[str, Any]]:
     """Closed-loop rollouts of every checkpoint in every domain; one CSV row per rollout (written atomically).
 
     With ``strip_dir``, the first rollout of the first checkpoint in each domain is saved as a frame strip
-    ``{strip_dir}/{domain}.png`` (top camera, every 6th step).
+    ``{strip_dir}/{domain}.png`` (top camera, every 6th step). ``height``/``width``: the cameras' size, that of
+    the recorded demonstrations.
     """
     from afa.robots.deploy import PolicyRunner
 
@@ -67,7 +70,7 @@ def evaluate_twin(policy_paths: Sequence[str | os.PathLike], domains: Sequence[s
         for domain in domains:
             for r in range(n_rollouts):
                 strip = strip_dir is not None and k == 0 and r == 0
-                robot = _rollout(runner, domain, seed, r, max_steps, strip)
+                robot = _rollout(runner, domain, seed, r, max_steps, strip, (height, width))
                 res = robot.result
                 rows.append({"pvr": cfg["pvr"], "pooling": cfg["pooling"], "seed": seed, "domain": domain,
                              "rollout": r, "score": res["score"], "lifted": int(res["lifted"]),

@@ -343,3 +343,37 @@ def real_reports():
     if real_attention_inputs()["policies"]:
         out.append("reports/fig_attention_real.pdf")
     return out
+
+
+# ---- SO-101 twin (twin:, README "SO-101 twin"; rules in twin.smk) ------------------------------------
+TWIN = config["twin"]
+TWIN_NAME = "so101_twin"
+TWIN_SPLIT_RE = f"{TWIN_NAME}(-test)?"
+
+
+def twin_entry():
+    """The real_datasets-style entry of the twin's recording (built at job time: it does not exist yet)."""
+    n, held = TWIN["demos"], TWIN["test_demos"]
+    return {
+        "name": TWIN_NAME,
+        "root": "results/twin/so101_twin",
+        "camera": f"observation.images.{TWIN['camera']}",
+        "fps": 10,
+        "masks": TWIN["camera"] == "top",
+        "train_episodes": list(range(n - held)),
+        "test_episodes": list(range(n - held, n)),
+    }
+
+
+def twin_import_params(wildcards):
+    split = "test" if wildcards.twin_split.endswith("-test") else "train"
+    return {"entry": twin_entry(), "split": split}
+
+
+def twin_eval_csvs():
+    return [
+        f"results/twin/eval/{pvr}/{pooling}/{domain}.csv"
+        for pvr in PVRS
+        for pooling in TWIN["poolings"]
+        for domain in TWIN["domains"]
+    ]

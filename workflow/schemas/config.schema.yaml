@@ -235,6 +235,25 @@ properties:
       tolerance: {description: "Offline evaluation: a step is within tolerance when every action dimension is within this many normalised units (the training range is [-1, 1]) of the recorded action.", type: number, exclusiveMinimum: 0, default: 0.1}
       bootstrap_reps: {description: Stratified-bootstrap resamples of the offline table's intervals., type: integer, minimum: 100, default: 2000}
       attention_frames: {description: Frames per held-out split in fig_attention_real.pdf., type: integer, minimum: 1, default: 4}
+  twin:
+    description: >-
+      The simulated SO-101 twin of the paper's real-world study (README "SO-101 twin"; target `twin`): expert
+      demonstrations recorded through LeRobot's writer, trained on through the real branch, evaluated in closed
+      loop through afa.robots.deploy.
+    type: object
+    additionalProperties: false
+    default: {}
+    properties:
+      demos: {description: "Expert demonstrations recorded (the paper: 60, without distractors).", type: integer, minimum: 1, default: 60}
+      test_demos: {description: Of those, the last ones held out of training (offline action error only)., type: integer, minimum: 0, default: 0}
+      image_size: {description: "Both cameras' frame size [height, width] (the PVR resizes to its input).", type: array, items: {type: integer, minimum: 16}, minItems: 2, maxItems: 2, default: [224, 224]}
+      camera: {description: "The camera the policies see: top (the paper's top-down view) or wrist.", type: string, enum: [top, wrist], default: top}
+      poolings: {description: "Poolings compared (Table II: the PVR's own feature, global, against afa).", type: array, items: {type: string}, default: [global, afa]}
+      domains: {description: "Evaluation domains: id, distractors, lighting, ood (distractors + lighting).", type: array, items: {type: string, enum: [id, distractors, lighting, ood]}, default: [id, ood]}
+      rollouts: {description: Closed-loop rollouts per (policy seed, domain) (the paper: 20)., type: integer, minimum: 1, default: 20}
+      max_steps: {description: Control steps per rollout at 10 fps (the expert needs ~40)., type: integer, minimum: 1, default: 60}
+      demo_max_steps: {description: Control steps an expert episode may take before it is discarded., type: integer, minimum: 10, default: 80}
+      bootstrap_reps: {description: Stratified-bootstrap resamples of the table's intervals., type: integer, minimum: 100, default: 2000}
   cluster:
     description: >-
       Where jobs go on a SLURM cluster, and the most any one job may ask for (workflow/rules/resources.smk).

@@ -1,0 +1,34 @@
+# The SO-101 twin (README "SO-101 twin (Table II in closed loop)"):
+#   snakemake --cores 2 twin --configfile config/so101-twin.yaml
+# 60 expert demonstrations without distractors, the top-down camera, PVR (its own global feature) against
+# PVR+AFA, one seed, 20 closed-loop rollouts per domain (ID, and OOD = up to 7 of the 20 items + changed light).
+# EfficientNet-Lite0 by default (its weights install from PyPI); the paper used DINOv3 ViT-B/16: on a machine
+# that has its weights (README "Weights") set pvrs: [dinov3].
+# Sized from measured per-step costs for <= 60 minutes on 2 cores (README: the estimate and what was run).
+pvrs: [efficientnet_lite0]
+poolings: [global, afa]
+seeds: [0]
+features:
+  batch_size: 32
+  device: auto
+train:
+  steps: 3000
+  batch_size: 64
+  lr: 0.0003
+  warmup_steps: 200
+  weight_decay: 0.0
+  hidden: [256, 256]
+  action_std: 0.1
+  multi_seed: true
+  device: auto
+twin:
+  demos: 60
+  test_demos: 0
+  image_size: [224, 224]
+  camera: top
+  poolings: [global, afa]
+  domains: [id, ood]
+  rollouts: 20
+  max_steps: 60
+  demo_max_steps: 80
+  bootstrap_reps: 2000

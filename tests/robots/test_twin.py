@@ -1,0 +1,111 @@
+"""The SO-101 twin through the real branch, closed loop: record (LeRobot's writer) -> LeRobotDataset with the
+follower's names -> import -> features -> training with action normalisation -> deploy loop driving the twin
+-> Table II counterpart."""
+
+from __future__ import annotations
+
+import os
+
+import numpy as np
+import pandas as pd
+import pytest
+
+os.environ.setdefault("MUJOCO_GL", "egl")
+
+from afa.robots.deploy import PolicyRunner, main, run_loop  # noqa: E402
+from afa.robots.source import RealDataset, check_source  # noqa: E402
+
+PVR = "random_vit_t16"
+H = W = 48
+JOINTS = ("shoulder_pan", "shoulder_lift", "elbow_flex", "wrist_flex", "wrist_roll", "gripper")
+
+
+@pytest.fixture(scope="module")
+def twin_run(tmp_path_factory):
+    from afa.policy.train import TrainConfig, train_policies
+    from afa.pvr.features import extract_features
+    from afa.robots.importer import import_split
+    from afa.sim.so101 import record_demos
+
+    root = tmp_path_factory.mktemp("twin")
+    stats = record_demos(root / "so101_twin", n_episodes=2, height=H, width=W)
+    ds = RealDataset.from_dict({"name": "so101_twin", "root": str(root / "so101_twin"),
+                                "camera": "observation.images.top", "fps": 10, "masks": True,
+                                "train_episodes": [0], "test_episodes": [1]})
+    paths = {}
+    for split in ("train", "test"):
+        name = ds.name if split == "train" else f"{ds.name}-{split}"
+        demos = root / "demos" / f"{name}.h5"
+        import_split(ds, split, demos, progress=False)
+        feats = root / "features" / PVR / f"{name}.h5"
+        extract_features(PVR, demos, feats, batch_size=16, device="cpu", progress=False)
+        paths[split] = (demos, feats)
+    cfg = TrainConfig(steps=30, batch_size=16, lr=3e-3, warmup_steps=5, hidden=(32, 32), eval_every=30,
+                      device="cpu")
+    policies = {}
+    for pooling in ("global", "afa"):
+        out = root / "policies" / PVR / pooling / ds.name / "seed0"
+        train_policies(paths["train"][1], paths["train"][0], pooling, [0], cfg, [out], progress=False,
+                       stacked=False, action_norm="minmax")
+        policies[pooling] = out / "policy.pt"
+    return root, ds, stats, paths, policies
+
+
+def test_demos_open_in_lerobot_with_follower_names(twin_run):
+    from lerobot.datasets.lerobot_dataset import LeRobotDataset
+
+    root, ds, stats, _, _ = twin_run
+    assert stats["episodes"] == 2
+    lds = LeRobotDataset("local/so101_twin", root=ds.path)
+    names = [f"{j}.pos" for j in JOINTS]
+    assert lds.meta.features["observation.state"]["names"] == names
+    assert lds.meta.features["action"]["names"] == names
+    assert lds.meta.fps == 10 and lds.meta.robot_type == "so101_follower"
+    assert {"observation.images.top", "observation.images.wrist"} <= set(lds.meta.video_keys)
+    item = lds[0]
+    assert item["task"].startswith("pick up the blue box")
+    facts = check_source(ds)
+    assert facts["state_names"] == names and facts["image_shape"] == [H, W, 3]
+
+
+def test_deploy_loop_drives_the_twin_closed_loop(twin_run):
+    from afa.robots.twin import make_twin
+
+    _, _, _, _, policies = twin_run
+    runner = PolicyRunner.load(str(policies["afa"]))
+    robot = make_twin("ood", 0, 0, cameras=(runner.camera,), height=H, width=W)
+    runner.check_robot(robot)
+    start = robot.observation_features
+    assert "top" in start and "wrist" not in start
+    actions = run_loop(robot, runner, runner.fps, 4, clock=lambda: 0.0, sleep=lambda _s: None)
+    assert len(actions) == 4 and set(actions[0]) == {f"{j}.pos" for j in JOINTS}
+    assert not robot.is_connected and robot.result["steps"] == 4 and robot.result["score"] in (0.0, 0.5, 1.0)
+    low, high = runner.low.numpy(), runner.high.numpy()
+    a = np.array([[v for v in act.values()] for act in actions])
+    assert (a >= low - 1e-4).all() and (a <= high + 1e-4).all()
+
+
+def test_deploy_cli_runs_the_twin(twin_run, capsys):
+    _, _, _, _, policies = twin_run
+    main(["--robot", "twin", "--policy", str(policies["global"]), "--domain", "lighting", "--steps", "3",
+          "--height", str(H), "--width", str(W)])
+    assert "twin lighting seed 0 rollout 0" in capsys.readouterr().out
+
+
+def test_closed_loop_table_ii(twin_run, tmp_path):
+    from afa.robots.twin_eval import PAPER_TABLE_II, evaluate_twin, twin_table
+
+    _, _, _, _, policies = twin_run
+    csvs = []
+    for pooling, path in policies.items():
+        out = tmp_path / f"{pooling}.csv"
+        evaluate_twin([path], ["id", "ood"], 2, 3, out, strip_dir=tmp_path / "strips" / pooling, height=H, width=W)
+        csvs.append(out)
+    df = pd.read_csv(csvs[0])
+    assert len(df) == 4 and set(df["domain"]) == {"id", "ood"} and (df["steps"] == 3).all()
+    assert (tmp_path / "strips" / "global" / "ood.png").is_file()
+    table = twin_table(csvs, tmp_path / "t.md", tmp_path / "t.csv", reps=200)
+    cell = table[(table.pooling == "afa") & (table.domain == "ood")].iloc[0]
+    assert cell.n_rollouts == 2 and cell.ci_low <= cell.score <= cell.ci_high
+    md = (tmp_path / "t.md").read_text()
+    assert "PVR+AFA" in md and f"{PAPER_TABLE_II[('afa', 'ood')]:.1f}" in md
