@@ -11,7 +11,7 @@ from typing import Any
 
 from afa.core.utils import stable_hash
 
-__all__ = ["TASKS", "CAMERAS", "SPLITS", "MASK_LABELS", "EnvConfig", "layout_seed", "eval_layout_index"]
+__all__ = ["TASKS", "CAMERAS", "SPLITS", "MASK_LABELS", "TASK_OBJECTS", "EnvConfig", "layout_seed", "eval_layout_index"]
 
 #: The paper's 10 MetaWorld tasks (v3 names; the paper used v2).
 TASKS: tuple[str, ...] = (
@@ -48,6 +48,25 @@ _SPLIT_BITS: dict[str, tuple[int, int]] = {"train": (0, 0), "eval": (1, 0), "val
 
 #: Per-pixel labels of the simulator masks.
 MASK_LABELS: dict[int, str] = {0: "scene", 1: "robot", 2: "object"}
+
+#: The objects of interaction of each task (MuJoCo body names; a body's children count with it): what the
+#: robot grasps, pushes or pulls, the bodies the task moves. The paper's mask is "the robot arm and objects of
+#: interaction", so everything fixed is scene: walls (button-press-wall, pick-place-wall), the shelf, bins,
+#: the box that the lid closes, the peg the nut goes on, the box with the hole, the button's housing, the
+#: drawer's case and the coffee machine (whose button moves but is not part of coffee-pull).
+#: ``tests/sim/metaworld/test_masks.py`` checks every name against the MuJoCo model of its task.
+TASK_OBJECTS: dict[str, frozenset[str]] = {
+    "assembly-v3": frozenset({"asmbly_peg"}),  # the round nut (root body RoundNut)
+    "bin-picking-v3": frozenset({"objA"}),
+    "box-close-v3": frozenset({"top_link"}),  # the lid
+    "button-press-wall-v3": frozenset({"button"}),
+    "coffee-pull-v3": frozenset({"mug"}),
+    "disassemble-v3": frozenset({"asmbly_peg"}),
+    "drawer-open-v3": frozenset({"drawer_link"}),  # the sliding drawer, not its case
+    "peg-insert-side-v3": frozenset({"peg"}),
+    "pick-place-wall-v3": frozenset({"obj"}),
+    "shelf-place-v3": frozenset({"obj"}),
+}
 
 
 @dataclass(frozen=True)

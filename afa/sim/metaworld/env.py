@@ -26,7 +26,7 @@ import mujoco  # noqa: E402
 import numpy as np  # noqa: E402
 
 from afa.sim.metaworld.config import UPSIDE_DOWN_CAMERAS, EnvConfig, layout_seed  # noqa: E402
-from afa.sim.metaworld.masks import geom_labels, labels_from_segmentation  # noqa: E402
+from afa.sim.metaworld.masks import fixture_geoms, geom_labels, labels_from_segmentation  # noqa: E402
 
 if TYPE_CHECKING:
     from afa.sim.metaworld.distractors import Keepout, Placed
@@ -80,7 +80,8 @@ class VisuomotorEnv:
         self._upside_down = cfg.camera in UPSIDE_DOWN_CAMERAS
         self._option = mujoco.MjvOption()
         self._option.sitegroup[:] = 0  # hide goal-site markers
-        self._geom_labels = geom_labels(self.model)
+        self._geom_labels = geom_labels(self.model, cfg.task)
+        self._fixture_geoms = fixture_geoms(self.model)  # objects and fixtures: distractors keep out
         self._visible_groups = np.array([1, 1, 1, 0, 0, 0], dtype=np.uint8)  # MuJoCo draws groups 0-2
         self.model.vis.quality.offsamples = 4 if cfg.multisample else 0
         # MetaWorld asks for a 4096^2 shadow map; 2048^2 looks the same at <= 480 px and halves the cost
@@ -220,7 +221,7 @@ class VisuomotorEnv:
         return bool(dist < 0 or dist >= 1.0 - 1e-6)  # dist is in units of |vec|
 
     def _keepout(self, raw: np.ndarray) -> Keepout:
-        """Task objects, goal, robot path and lines of sight at reset, for placing distractors."""
+        """Task objects and fixtures, goal, robot path and lines of sight at reset, for placing distractors."""
         from afa.sim.metaworld.distractors import keepout_from_state
 
         m, d = self.model, self.data
@@ -229,7 +230,7 @@ class VisuomotorEnv:
             points.append(raw[11:14])
         points.append(raw[36:39])  # the goal
         return keepout_from_state(
-            np.nonzero(self._geom_labels == 2)[0], d.geom_xpos, d.geom_xmat, m.geom_aabb,
+            self._fixture_geoms, d.geom_xpos, d.geom_xmat, m.geom_aabb,
             np.asarray(points), d.cam_xpos[self._camera], d.cam_xmat[self._camera], float(m.cam_fovy[self._camera]),
         )  # fmt: skip
 

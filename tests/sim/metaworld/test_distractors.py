@@ -29,10 +29,10 @@ def test_sampled_distractors_stay_in_their_ranges():
 
 
 def _object_rects(env):
-    """World xy rectangles of every task-object geom now (from MuJoCo's geom bounding boxes)."""
+    """World xy rectangles of every task-object and fixture geom now (from MuJoCo's geom bounding boxes)."""
     m, d = env.model, env.data
     out = []
-    for g in np.nonzero(env._geom_labels == 2)[0]:
+    for g in env._fixture_geoms:  # task objects and fixtures (walls, shelves, receptacles)
         c, s = m.geom_aabb[g, :3], m.geom_aabb[g, 3:]
         corners = np.array([[a, b, e] for a in (-1, 1) for b in (-1, 1) for e in (-1, 1)]) * s + c
         w = d.geom_xpos[g] + corners @ d.geom_xmat[g].reshape(3, 3).T

@@ -58,7 +58,7 @@ def _check_orientation(box_env, obs, top_rows):
     for label in (1, 2):
         p = [project(box_env, d.geom_xpos[g]) for g in np.nonzero(visible & (labels == label))[0]]
         p = [(r, c, label) for r, c in p if 1 <= r < 63 and 1 <= c < 63]
-        assert len(p) >= 3
+        assert len(p) >= (3 if label == 1 else 2)  # box-close's object of interaction is the lid: 2 geoms
         pts += p
 
     def hits(mk, label):
