@@ -15,6 +15,11 @@ os.environ.setdefault("MUJOCO_GL", "egl")
 from afa.robots.deploy import PolicyRunner, main, run_loop  # noqa: E402
 from afa.robots.source import RealDataset, check_source  # noqa: E402
 
+# The whole chain (2 recorded episodes at 48 x 48, import, features, 30 training steps, 10 closed-loop
+# rollouts) took 377 s on the shared 2-core machine (load ~12); slow. tests/robots/test_twin_robot.py closes
+# the loop fast (the expert as the runner) and tests/sim/so101 checks the scene logic.
+pytestmark = pytest.mark.slow
+
 PVR = "random_vit_t16"
 H = W = 48
 JOINTS = ("shoulder_pan", "shoulder_lift", "elbow_flex", "wrist_flex", "wrist_roll", "gripper")
