@@ -180,52 +180,52 @@ def plot_offline(table_csv: str | os.PathLike, out_pdf: str | os.PathLike) -> No
     plt.close(fig)
 
 
-@torch.no_grad()
-def plot_attention_real(policy_paths: Sequence[str | os.PathLike], splits: Sequence[tuple[str, str, str]],
-                        out_pdf: str | os.PathLike, frames_per_split: int = 3) -> None:
-    """AFA query attention (mean over heads) on real frames: ``fig_attention_real.pdf`` (the paper's Fig. 6).
+def _attention_maps(policy: Any, cfg: dict, d: dict, f: Any, idx: np.ndarray) -> np.ndarray | None:
+    """(B, L) attention of frames ``idx``: AFA's query (mean over heads), or for any other pooling the PVR's
+    own last-block CLS attention from the feature cache (mean over heads; None when the PVR has none: CNNs)."""
+    from afa.policy.pooling import get_pooling
 
-    Args:
-        policy_paths: ``afa`` checkpoints, one row each (PVR / dataset from their configs).
-        splits: (label, demos path, features path) of the held-out splits whose frames are shown; a policy
-            is drawn on the splits whose demos are of its dataset.
-        frames_per_split: evenly spaced frames of each split.
-    """
-    import matplotlib
+    if get_pooling(cfg["pooling"]).attention_source == "query":
+        _, attn = policy(torch.from_numpy(f.tokens[idx]), torch.from_numpy(f.global_feat[idx]),
+                         torch.from_numpy(d["proprio"][idx]), return_attention=True)
+        return attn.float().mean(dim=1).numpy() if attn.dim() == 3 else attn.float().numpy()
+    if f.attention is None:
+        return None
+    return f.attention[idx].astype(np.float32).mean(axis=1)
 
+
+def _policy_row(path: str | os.PathLike, splits: Sequence[tuple[str, str, str]], frames_per_split: int):
+    """(title, panels) of one checkpoint, panels (name, image, map) on the splits of its dataset and PVR."""
     from afa.io import demos as demos_file
     from afa.io import features as features_file
+    from afa.policy import load_policy, upsample_attention
+
+    policy, cfg = load_policy(path)
+    panels = []
+    for label, demos, feats in splits:
+        d = demos_file.read_demos(demos, ("images", "proprio"))
+        f = features_file.load_features(feats, attention=True)
+        if d["attrs"].get("task") != cfg.get("task") or f.pvr != cfg.get("pvr"):
+            continue
+        n = len(d["images"])
+        idx = np.unique(np.linspace(0, n - 1, frames_per_split).round().astype(int))
+        a = _attention_maps(policy, cfg, d, f, idx)
+        if a is None:
+            log.warning("%s: %s has no attention of its own (no CLS attention in %s); not drawn", path,
+                        cfg["pvr"], feats)
+            return None
+        maps = upsample_attention(a, tuple(cfg["grid"]), d["images"].shape[1:3], mode="bilinear")
+        panels += [(f"{label} #{int(i)}", im, m) for i, im, m in zip(idx, d["images"][idx], maps)]
+    method = "PVR+AFA" if cfg["pooling"] == "afa" else "PVR" if cfg["pooling"] == "global" else cfg["pooling"]
+    return (f"{cfg['pvr']} {method}\n{cfg['task']} seed {cfg.get('seed')}", panels) if panels else None
+
+
+def _draw_attention_rows(rows: list, out_pdf: str | os.PathLike) -> None:
+    import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    from afa.policy import load_policy, upsample_attention
-
-    rows = []
-    for path in policy_paths:
-        policy, cfg = load_policy(path)
-        from afa.policy.pooling import get_pooling
-
-        if get_pooling(cfg["pooling"]).attention_source != "query":
-            raise ValueError(f"{path} is a {cfg['pooling']!r} policy; the attention figure draws a learned query (AFA)")
-        panels = []
-        for label, demos, feats in splits:
-            d = demos_file.read_demos(demos, ("images", "proprio"))
-            f = features_file.load_features(feats, attention=False)
-            if d["attrs"].get("task") != cfg.get("task") or f.pvr != cfg.get("pvr"):
-                continue
-            n = len(d["images"])
-            idx = np.unique(np.linspace(0, n - 1, frames_per_split).round().astype(int))
-            img = d["images"][idx]
-            _, attn = policy(torch.from_numpy(f.tokens[idx]), torch.from_numpy(f.global_feat[idx]),
-                             torch.from_numpy(d["proprio"][idx]), return_attention=True)
-            a = attn.float().mean(dim=1).numpy() if attn.dim() == 3 else attn.float().numpy()  # (B, L)
-            maps = upsample_attention(a, tuple(cfg["grid"]), img.shape[1:3], mode="bilinear")
-            panels += [(f"{label} #{int(i)}", im, m) for i, im, m in zip(idx, img, maps)]
-        if panels:
-            rows.append((f"{cfg['pvr']} + AFA\n{cfg['task']} seed {cfg.get('seed')}", panels))
-    if not rows:
-        raise ValueError("fig_attention_real: no AFA policy matches the given splits")
     ncol = max(len(p) for _, p in rows)
     fig, axes = plt.subplots(2 * len(rows), ncol, figsize=(1.6 * ncol, 3.2 * len(rows)), dpi=100, squeeze=False)
     for r, (title, panels) in enumerate(rows):
@@ -240,8 +240,29 @@ def plot_attention_real(policy_paths: Sequence[str | os.PathLike], splits: Seque
             axes[2 * r + 1, c].imshow(im)
             axes[2 * r + 1, c].imshow(m / max(float(m.max()), 1e-12), cmap="jet", alpha=0.5, vmin=0, vmax=1)
         axes[2 * r, 0].text(-0.1, 0.5, title, fontsize=6, ha="right", va="center", transform=axes[2 * r, 0].transAxes)
-    fig.suptitle("Fig. 6 (real world): AFA query attention on real frames (mean over heads)", fontsize=8)
+    fig.suptitle("Fig. 6 (real world): PVR and PVR+AFA attention on real frames (mean over heads)", fontsize=8)
     fig.tight_layout()
     with atomic_path(out_pdf) as tmp:
         fig.savefig(tmp)
     plt.close(fig)
+
+
+@torch.no_grad()
+def plot_attention_real(policy_paths: Sequence[str | os.PathLike], splits: Sequence[tuple[str, str, str]],
+                        out_pdf: str | os.PathLike, frames_per_split: int = 3) -> None:
+    """PVR and PVR+AFA attention on real frames: ``fig_attention_real.pdf`` (the paper's Fig. 6).
+
+    A row per checkpoint: an AFA policy's query attention, or for a policy on the PVR's own feature
+    (``global``, ...) the PVR's last-block CLS attention (ViTs; a PVR without one, a CNN, is skipped).
+
+    Args:
+        policy_paths: checkpoints, one row each (PVR / dataset from their configs).
+        splits: (label, demos path, features path) of the held-out splits whose frames are shown; a policy
+            is drawn on the splits whose demos are of its dataset.
+        frames_per_split: evenly spaced frames of each split.
+    """
+    rows = [row for row in (_policy_row(p, splits, frames_per_split) for p in policy_paths) if row]
+    if not rows:
+        raise ValueError("fig_attention_real: no policy with attention (an AFA query or a ViT's CLS attention) "
+                         "matches the given splits")
+    _draw_attention_rows(rows, out_pdf)

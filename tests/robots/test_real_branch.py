@@ -106,8 +106,9 @@ def test_offline_table_figure_and_attention(trained, tmp_path):
     plot_attention_real(policies["afa"][:1], splits, tmp_path / "fig_attention_real.pdf", frames_per_split=2)
     for name in ("fig.pdf", "fig_attention_real.pdf"):
         assert (tmp_path / name).read_bytes()[:4] == b"%PDF"
-    with pytest.raises(ValueError, match="draws a learned query"):
-        plot_attention_real(policies["global"][:1], splits, tmp_path / "x.pdf")
+    # the paper's Fig. 6 pairs PVR (its own CLS attention) with PVR+AFA (the query's)
+    plot_attention_real([policies["global"][0], policies["afa"][0]], splits, tmp_path / "both.pdf", frames_per_split=2)
+    assert (tmp_path / "both.pdf").read_bytes()[:4] == b"%PDF"
 
 
 class RecordedSO101:

@@ -314,7 +314,8 @@ def real_offline_csvs():
 
 
 def real_attention_inputs():
-    """First-seed AFA policies and the held-out splits they are drawn on (none without afa)."""
+    """First-seed AFA policies, and PVR (global) ones beside them, and the held-out splits they are drawn on
+    (none without afa)."""
     if "afa" not in QUERY_POOLINGS:
         return {"policies": [], "demos": [], "features": []}
     splits = [
@@ -322,9 +323,11 @@ def real_attention_inputs():
     ]
     return {
         "policies": [
-            f"results/policies/{p}/afa/{n}/seed{SEEDS[0]}/policy.pt"
+            f"results/policies/{p}/{q}/{n}/seed{SEEDS[0]}/policy.pt"
             for p in PVRS
             for n in REAL
+            for q in ("global", "afa")
+            if q in POOLINGS
         ],
         "demos": [f"results/demos/{real_split_name(n, s)}.h5" for n, s in splits],
         "features": [

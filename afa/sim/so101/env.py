@@ -8,8 +8,8 @@ the twin runs at ``FPS`` = 10 frames per second.
 
 Scoring (the paper's: 0.5 for the pick, 0.5 for the place), read from the simulator state:
 ``lifted`` once the box's centre has risen ``LIFT_HEIGHT`` above its start; ``placed`` when the box's
-centre lies inside the can's inner radius (less the box's half-size... its centre within
-``CAN_INNER_RADIUS - BOX_HALF``), below the rim, and the jaws are not holding it (it rests). Score: 1 if
+centre lies within ``CAN_INNER_RADIUS - BOX_HALF / 2`` of the can's axis, below the rim, and neither
+fingertip pad touches it (it rests, released). Score: 1 if
 placed at the end, 0.5 if lifted at any time, else 0. A box pushed along the table never rises: 0.
 """
 
@@ -19,7 +19,7 @@ from typing import Any
 
 import numpy as np
 
-from afa.sim.so101.assets import ARM_JOINTS, JOINTS
+from afa.sim.so101.assets import JOINTS
 from afa.sim.so101.layout import BOX_HALF, CAN_HEIGHT, CAN_INNER_RADIUS, CAN_XY, Layout
 
 __all__ = ["FPS", "CONTROL_DT", "LIFT_HEIGHT", "HOME_DEG", "TwinSim", "score_of", "to_lerobot", "from_lerobot",

@@ -81,6 +81,24 @@ def _features(h: int, w: int, cameras: tuple[str, ...]) -> dict[str, Any]:
     return feats
 
 
+def _write_masks(path: Path, fine: list[np.ndarray], ep_index: list[int], frame_index: list[int]) -> None:
+    """``afa_masks.h5`` in ``afa.robots.export``'s layout (``masks``, ``index``, ...) plus ``masks_fine``."""
+    import h5py
+
+    fine_arr = np.stack(fine)
+    chunks = (1, *fine_arr.shape[1:])
+    with h5py.File(path, "w") as f:
+        f.create_dataset("masks", data=_COARSE[fine_arr], chunks=chunks, compression="gzip")
+        f.create_dataset("masks_fine", data=fine_arr, chunks=chunks, compression="gzip")
+        f.create_dataset("index", data=np.arange(len(fine_arr), dtype=np.int64))
+        f.create_dataset("episode_index", data=np.asarray(ep_index, np.int64))
+        f.create_dataset("frame_index", data=np.asarray(frame_index, np.int64))
+        f.attrs["mask_labels"] = json.dumps({"0": "scene", "1": "robot", "2": "object"})
+        f.attrs["mask_labels_fine"] = json.dumps({"0": "scene", "1": "robot", "2": "box", "3": "can",
+                                                  "4": "distractor"})
+        f.attrs["image_key"] = CAMERA_KEYS["top"]
+
+
 def record_demos(root: str | os.PathLike, n_episodes: int = 60, height: int = 224, width: int = 224,
                  max_steps: int = 80, max_tries: int | None = None, cameras: tuple[str, ...] = ("top", "wrist"),
                  repo_id: str = "local/so101_twin", crf: int = 30, preset: int = 8) -> dict[str, Any]:
@@ -88,7 +106,6 @@ def record_demos(root: str | os.PathLike, n_episodes: int = 60, height: int = 22
 
     Returns stats: episodes, frames, tries, layout rollouts kept, seconds.
     """
-    import h5py
     from lerobot.configs.video import RGBEncoderConfig
     from lerobot.datasets.lerobot_dataset import LeRobotDataset
 
@@ -103,7 +120,7 @@ def record_demos(root: str | os.PathLike, n_episodes: int = 60, height: int = 22
                                robot_type="so101_follower", use_videos=True,
                                rgb_encoder=RGBEncoderConfig(preset=preset, crf=crf))
     sim = TwinSim(height, width)
-    masks, fine, ep_index, frame_index, kept = [], [], [], [], []
+    fine, ep_index, frame_index, kept = [], [], [], []
     max_tries = max_tries or 3 * n_episodes
     tries = 0
     while len(kept) < n_episodes:
@@ -111,7 +128,7 @@ def record_demos(root: str | os.PathLike, n_episodes: int = 60, height: int = 22
             raise RuntimeError(f"the expert completed {len(kept)} of {tries} episodes; {n_episodes} needed")
         frames: list[tuple] = []
 
-        def grab(s: Any, action: np.ndarray) -> None:
+        def grab(s: Any, action: np.ndarray, frames: list = frames) -> None:
             imgs = {c: s.render(c) for c in cameras}
             frames.append((imgs, s.joints.astype(np.float32), np.asarray(action, np.float32), s.masks("top")))
 
@@ -124,24 +141,14 @@ def record_demos(root: str | os.PathLike, n_episodes: int = 60, height: int = 22
             ds.add_frame({**{CAMERA_KEYS[c]: imgs[c] for c in cameras}, "observation.state": state,
                           "action": action, "task": TASK})
             fine.append(mask)
-            masks.append(_COARSE[mask])
             ep_index.append(len(kept))
             frame_index.append(t)
         ds.save_episode()
         kept.append(tries - 1)
     ds.finalize()
     sim.close()
-    with h5py.File(tmp / "afa_masks.h5", "w") as f:
-        f.create_dataset("masks", data=np.stack(masks), chunks=(1, height, width), compression="gzip")
-        f.create_dataset("masks_fine", data=np.stack(fine), chunks=(1, height, width), compression="gzip")
-        f.create_dataset("index", data=np.arange(len(masks), dtype=np.int64))
-        f.create_dataset("episode_index", data=np.asarray(ep_index, np.int64))
-        f.create_dataset("frame_index", data=np.asarray(frame_index, np.int64))
-        f.attrs["mask_labels"] = json.dumps({"0": "scene", "1": "robot", "2": "object"})
-        f.attrs["mask_labels_fine"] = json.dumps({"0": "scene", "1": "robot", "2": "box", "3": "can",
-                                                  "4": "distractor"})
-        f.attrs["image_key"] = CAMERA_KEYS["top"]
-    stats = {"episodes": len(kept), "frames": len(masks), "tries": tries, "layout_rollouts": kept,
+    _write_masks(tmp / "afa_masks.h5", fine, ep_index, frame_index)
+    stats = {"episodes": len(kept), "frames": len(fine), "tries": tries, "layout_rollouts": kept,
              "seconds": round(time.perf_counter() - t0, 1)}
     with atomic_path(tmp / "afa_twin.json") as p:
         Path(p).write_text(json.dumps(stats, indent=1))

@@ -115,8 +115,8 @@ def test_ik_reaches_its_targets_by_forward_kinematics(sim):
     scratch = mujoco.MjData(sim.model)
     site = sim.model.site("gripperframe").id
     for target in ([0.2, -0.05, 0.03], [0.15, 0.15, 0.05], [0.0, 0.2, 0.07]):
-        q = solve_ik(sim.model, scratch, np.deg2rad([0, -20, 10, 90, 0]), np.array(target), np.array([0.0, 1.0]),
-                     iters=60)
+        solve_ik(sim.model, scratch, np.deg2rad([0, -20, 10, 90, 0]), np.array(target), np.array([0.0, 1.0]),
+                 iters=60)
         assert grasp_point(sim.model, scratch) == pytest.approx(target, abs=1e-3)
         approach = scratch.site_xmat[site].reshape(3, 3)[:, 0]
         assert approach @ np.array([0, 0, -1.0]) > np.cos(np.deg2rad(3))
