@@ -31,7 +31,7 @@ rule twin_record:
         runtime=60,
     params:
         code=code_hash("twin_record.py"),
-        root="results/twin/so101_twin",
+        root=lambda w, output: os.path.dirname(os.path.dirname(output[0])),
         twin=config["twin"],
     script:
         "../scripts/twin_record.py"
