@@ -71,7 +71,7 @@ def correlation_points(
 
     Returns a DataFrame with ``pvr, label, random_init, pooling, n_runs`` (metric files averaged), the
     metric means (NaN for a CNN's raw PVR: no attention), ``success`` (the ``iqm`` of the success table
-    in ``success_domain``), ``success_lo``, ``success_hi``, ``source`` and, given ``has_attention``
+    in ``success_domain``: the paper's IQM per task, averaged across tasks), ``success_lo``, ``success_hi``, ``source`` and, given ``has_attention``
     (:func:`pvr_has_attention`), ``vit`` (the PVR has CLS attention of its own).
 
     Raises:
