@@ -111,7 +111,7 @@ def check_cuda(cfg: dict, device: str = "auto") -> Check:
 
 
 def check_weights(cfg: dict) -> Check:
-    """Every configured PVR's weight file present; locked where afa.pvr has its weights lock."""
+    """Every configured PVR's weight file present, and how each is pinned (manifest sha256 or lock)."""
     import afa.pvr as pvr
 
     weights_dir = cfg.get("weights_dir", "resources/weights")
@@ -128,22 +128,33 @@ def check_weights(cfg: dict) -> Check:
                      f"where downloads are blocked, copy the files named in {weights_dir}/manifest.yaml there")  # fmt: skip
     controls = len(cfg["pvrs"]) - len(present)
     detail = f"{len(present)} file(s) present, {controls} random-init control(s)"
-    locked = _locked(pvr, weights_dir, present)
+    locked = _locked(pvr, present)
     return Check("weights", True, f"{detail}; {locked}")
 
 
-def _locked(pvr, weights_dir: str, names: list[str]) -> str:
-    """Which present files the weights lock knows (afa.pvr's lock API), or why it was not consulted."""
+def _locked(pvr, names: list[str]) -> str:
+    """How the present files are pinned: by the manifest's sha256 (the PyPI weights), else by the weights
+    lock next to the manifest, read through afa.pvr's lock API where afa.pvr exports it."""
+    from afa.io.manifest import MANIFEST, load_manifest
+
     if not names:
         return "nothing to lock"
-    if not (hasattr(pvr, "read_lock") and hasattr(pvr, "lock_path")):
-        return "the lock is not consulted: this afa.pvr has no lock API (each load verifies the manifest's sha256)"
-    lock = pvr.lock_path(Path(weights_dir) / "manifest.yaml")
-    known = pvr.read_lock(lock)
-    unlocked = [n for n in names if n not in known]
-    if unlocked:
-        return f"not yet in {lock}: {', '.join(unlocked)} (recorded and checked at their first load)"
-    return f"all in {lock}"
+    manifest = load_manifest()
+    pinned = [n for n in names if n in manifest and manifest[n].sha256]
+    rest = [n for n in names if n not in pinned]
+    parts = [f"pinned by the manifest's sha256: {', '.join(pinned)}"] if pinned else []
+    if rest and not (hasattr(pvr, "read_lock") and hasattr(pvr, "lock_path")):
+        parts.append(f"lock not read here (afa.pvr does not export read_lock/lock_path): {', '.join(rest)} "
+                     "are checked against it at their first load")  # fmt: skip
+    elif rest:
+        lock = pvr.lock_path(MANIFEST)
+        known = pvr.read_lock(lock)
+        unlocked = [n for n in rest if n not in known]
+        if unlocked:
+            parts.append(f"not yet in {lock}: {', '.join(unlocked)} (recorded at their first load; commit it)")
+        if len(unlocked) < len(rest):
+            parts.append(f"in {lock}: {', '.join(n for n in rest if n not in unlocked)}")
+    return "; ".join(parts)
 
 
 def check_disk(cfg: dict, workdir: Path) -> Check:
