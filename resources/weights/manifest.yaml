@@ -110,8 +110,8 @@ vfs:
   url: https://github.com/xvjiarui/VFS/releases/download/v0.1-rc1/r50_nc_sgd_cos_100e_r5_1xNx2_k400-d7ce3ad0.pth
   sha256: null
   source: "xvjiarui/VFS README, fine-grained correspondence table: ResNet-50 'pretrain ckpt' (negative-free, Kinetics-400), GitHub release v0.1-rc1; tools/publish_model.py names the file with the first 8 hex digits of its sha256 (d7ce3ad0), which the loader checks"
-  layout: "mmcv {'meta', 'state_dict': {'backbone.*' mmaction2 ConvModule names: conv1.conv, conv1.bn, downsample.conv/bn}}"
-  drop: ['^img_head\.']
+  layout: "mmcv {'meta', 'state_dict': {'backbone.*' mmaction2 ConvModule names: conv1.conv, conv1.bn, downsample.conv/bn}, 'img_head.*' (SimSiam head), 'iteration' (BaseTracker's step counter buffer)}"
+  drop: ['^img_head\.', '^iteration$']
 vip:
   file: vip_resnet50.pt
   url: https://pytorch.s3.amazonaws.com/models/rl/vip/model.pt
