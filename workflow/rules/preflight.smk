@@ -17,12 +17,7 @@ rule preflight:
         slurm_account=slurm_account(),
     params:
         config=lambda wildcards: json.dumps(config),  # the run's config, --config included
-    run:
-        cfg = os.path.splitext(output[0])[0] + ".config.yaml"  # JSON is YAML
-        with open(cfg, "w") as f:
-            f.write(params.config)
-        py = sys.executable
-        shell(
-            "{py} -m afa.doctor --configfile {cfg} --directory . --out {output} > {log} 2>&1 "
-            "|| {{ cat {log}; exit 1; }}"
-        )
+    conda:
+        "../envs/afa.yaml"
+    script:
+        "../scripts/preflight.py"
