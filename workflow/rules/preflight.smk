@@ -7,6 +7,8 @@ rule preflight:
         "results/preflight.txt",
     log:
         "logs/preflight.log",
+    conda:
+        "../envs/afa.yaml"
     threads: 1
     resources:
         mem_mb=fixed_mem_mb(4000),
@@ -17,7 +19,5 @@ rule preflight:
         slurm_account=slurm_account(),
     params:
         config=lambda wildcards: json.dumps(config),  # the run's config, --config included
-    conda:
-        "../envs/afa.yaml"
     script:
         "../scripts/preflight.py"
