@@ -1,7 +1,7 @@
 """Stage ``analysis_frames``: expert-driven frames of every domain with the simulator's masks.
 
 Rollout ``i`` of domain ``d`` uses the evaluation layout ``(task, "eval", i)`` and the scene of ``(d, i)``
-(the same as evaluation rollout ``i``); the scripted expert drives the arm, so the frames cover the whole
+(the same as evaluation rollout ``i`` of seed 0: ``eval_layout_index(0, i) == i``); the scripted expert drives the arm, so the frames cover the whole
 task whatever the policies do. Domain ``demo`` replays training layouts ``(task, "train", i)`` in the
 unperturbed scene, as in the demonstrations. Frames are taken at evenly spaced steps of ``max_steps``.
 Distractors are render-only, so rollout ``i`` of ``distractors`` shows the arm, the objects and the step of

@@ -269,7 +269,7 @@ class EvalConfig(_SchemaChecked):
 
     Args:
         domains: evaluation domains (``afa.sim.metaworld.perturb.DOMAINS``).
-        n_rollouts: rollouts per domain (rollout i uses eval layout i and the scene of (domain, task, seed, i)).
+        n_rollouts: rollouts per domain (rollout i of seed s uses eval layout eval_layout_index(s, i) and the scene of (domain, task, s, i)).
         max_steps: step budget per rollout (MetaWorld allows at most 500).
         n_envs: environments stepped in lockstep (one batched PVR forward per step); changes no number.
         deterministic: act with the policy's mean instead of sampling.

@@ -1,8 +1,8 @@
 """Stage ``evaluate``: closed-loop rollouts of trained policies in the in-domain and perturbed scenes.
 
 One job evaluates every seed's policy of a (PVR, pooling, task) with the PVR built once. Rollout ``i`` of
-domain ``d`` uses the evaluation layout ``(task, "eval", i)`` and the scene of ``(d, i)``, so every policy
-meets the same scenes. ``n_envs`` environments step in lockstep (:class:`afa.evaluation.lockstep.SlotScheduler`): each
+domain ``d`` of the seed-``s`` policy uses the evaluation layout ``(task, "eval", eval_layout_index(s, i))``
+and the scene of ``(d, s, i)``, so every pooling and PVR of one seed meets the same scenes. ``n_envs`` environments step in lockstep (:class:`afa.evaluation.lockstep.SlotScheduler`): each
 step renders the active environments, encodes their frames with ONE batched PVR forward, runs the policy
 once on the batch and steps each environment; an environment whose rollout ends (success, ``max_steps``
 or an error) picks up the next pending rollout.
