@@ -126,10 +126,27 @@ def check_weights(cfg: dict) -> Check:
         return Check("weights", False, f"missing in {weights_dir}: {', '.join(missing)}",
                      f"snakemake weights --configfile <your config> (or python -m afa.pvr fetch NAME); "
                      f"where downloads are blocked, copy the files named in {weights_dir}/manifest.yaml there")  # fmt: skip
+    if bad := _mismatched(pvr, present, weights_dir):
+        return Check("weights", False, bad, "delete the file and download it again (python -m afa.pvr fetch NAME); "
+                     "if it was replaced on purpose, delete its entry from the weights lock and load it again")  # fmt: skip
     controls = len(cfg["pvrs"]) - len(present)
     detail = f"{len(present)} file(s) present, {controls} random-init control(s)"
     locked = _locked(pvr, present)
     return Check("weights", True, f"{detail}; {locked}")
+
+
+def _mismatched(pvr, names: list[str], weights_dir: str) -> str:
+    """Present files whose size differs from their lock entry (afa.pvr.verify_locked with sizes only: no
+    file is read here; every load checks the sha256)."""
+    if not hasattr(pvr, "verify_locked"):
+        return ""
+    errors = []
+    for name in names:
+        try:
+            pvr.verify_locked(name, weights_dir, sha256=False)
+        except pvr.ChecksumError as e:
+            errors.append(str(e))
+    return "; ".join(errors)
 
 
 def _locked(pvr, names: list[str]) -> str:

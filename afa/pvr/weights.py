@@ -45,7 +45,7 @@ __all__ = [
     "MANIFEST", "WeightEntry", "ChecksumError", "KeyMapError", "MissingWeightsError", "UnsafeCheckpointError",
     "HARMLESS_GLOBALS", "name_sha256_prefix", "load_manifest", "manifest_entry", "resolve_weights",
     "sha256_file", "verify_file", "read_state_dict", "fetch_weights", "load_checkpoint", "lock_state",
-    "check_drops", "load_into",
+    "verify_locked", "lock_path", "read_lock", "check_drops", "load_into",
 ]
 
 
@@ -107,6 +107,34 @@ def lock_state(name: str, weights_dir: str | os.PathLike = "resources/weights",
     except MissingWeightsError:
         return "absent"
     return "locked" if entry.sha256 or name in read_lock(_lock_of(manifest)) else "unlocked"
+
+
+def verify_locked(name: str, weights_dir: str | os.PathLike = "resources/weights",
+                  manifest: str | os.PathLike | None = None, sha256: bool = True) -> str:
+    """Preflight: ``lock_state``'s answer, with a present file checked against its pin; records nothing.
+
+    The pin is the manifest's sha256 (PyPI weights) or the lock entry (sha256 and size). A mismatch
+    raises ChecksumError naming the file, both values and the fix. ``sha256=False`` compares sizes
+    only, with the lock (no read of the file; a manifest sha256 is then not checked).
+    """
+    state = lock_state(name, weights_dir, manifest)
+    if state != "locked":
+        return state
+    entry = manifest_entry(name, manifest)
+    path = resolve_weights(entry, weights_dir)
+    locked = read_lock(_lock_of(manifest)).get(name)
+    if locked is not None and int(locked.get("size", -1)) != path.stat().st_size:
+        raise ChecksumError(
+            f"{path} is not the file locked for {name!r} in {_lock_of(manifest)}: {locked.get('size')} bytes "
+            f"locked, {path.stat().st_size} found. If the file is damaged or was swapped, delete it and download "
+            f"it again (`python -m afa.pvr fetch {name}`); if you replaced it on purpose, delete the {name!r} "
+            "entry from the lock and load it again."
+        )
+    if sha256:
+        sha = verify_file(path, entry.sha256, names=(entry.file,), package=entry.package)
+        if entry.sha256 is None:
+            check_lock(_lock_of(manifest), name, path, sha)  # known to the lock: verifies, never records
+    return state
 
 
 def _download(url: str, tmp: str, entry: WeightEntry, dest: Path) -> str | None:
