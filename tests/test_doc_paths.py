@@ -1,4 +1,4 @@
-"""Every ``afa/...`` path and ``python -m afa...`` module that README.md and docs/ name exists."""
+"""Every ``afa/...``, ``tests/...``, ``bench/...`` and ``workflow/...`` path and ``python -m afa...`` module that README.md and docs/ name exists."""
 
 from __future__ import annotations
 
@@ -10,7 +10,7 @@ import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
 DOCS = [ROOT / "README.md", *sorted((ROOT / "docs").rglob("*.md")), ROOT / "bench" / "README.md"]
-PATH = re.compile(r"(?<![\w./-])afa/[\w./-]*\w")
+PATH = re.compile(r"(?<![\w./-])(?:afa|tests|bench|workflow)/[\w./-]*\w")
 MODULE = re.compile(r"python -m (afa[\w.]*)")
 DOTTED = re.compile(r"`(afa(?:\.\w+)+)")
 
