@@ -27,9 +27,10 @@ def snakemake_env() -> dict[str, str]:
 def tiny_run(tmp_path_factory) -> tuple[Path, subprocess.CompletedProcess]:
     """(run folder, the finished snakemake process) of the whole tiny DAG, run locally on 2 cores."""
     workdir = tmp_path_factory.mktemp("tiny_run")
+    # about 4 min on 2 idle cores; the timeout leaves room for a machine that others share
     res = subprocess.run(
         [sys.executable, "-m", "snakemake", "--snakefile", str(ROOT / "Snakefile"), "--cores", "2",
          "--configfile", str(TINY), "--directory", str(workdir)],
-        cwd=ROOT, env=snakemake_env(), capture_output=True, text=True, timeout=1500,
+        cwd=ROOT, env=snakemake_env(), capture_output=True, text=True, timeout=3600,
     )  # fmt: skip
     return workdir, res

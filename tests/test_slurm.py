@@ -210,7 +210,7 @@ def test_tiny_run_through_the_slurm_profile_equals_the_local_run(cluster, local_
         killed = _wait_for_job(run_id, proc, log, "rule_train")
         time.sleep(2)  # into the training loop
         _slurm("scancel", killed)
-        proc.wait(timeout=1500)
+        proc.wait(timeout=3000)  # minutes on 2 idle cores; room for a shared machine
     finally:
         if proc.poll() is None:
             os.killpg(proc.pid, signal.SIGTERM)
