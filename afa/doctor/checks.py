@@ -151,7 +151,7 @@ def _mismatched(pvr, names: list[str], weights_dir: str) -> str:
 
 def _locked(pvr, names: list[str]) -> str:
     """How the present files are pinned: by the manifest's sha256 (the PyPI weights), else by the weights
-    lock next to the manifest, read through afa.pvr's lock API where afa.pvr exports it."""
+    lock next to the manifest (afa.pvr's read_lock / lock_path)."""
     from afa.io.manifest import MANIFEST, load_manifest
 
     if not names:
@@ -160,10 +160,7 @@ def _locked(pvr, names: list[str]) -> str:
     pinned = [n for n in names if n in manifest and manifest[n].sha256]
     rest = [n for n in names if n not in pinned]
     parts = [f"pinned by the manifest's sha256: {', '.join(pinned)}"] if pinned else []
-    if rest and not (hasattr(pvr, "read_lock") and hasattr(pvr, "lock_path")):
-        parts.append(f"lock not read here (afa.pvr does not export read_lock/lock_path): {', '.join(rest)} "
-                     "are checked against it at their first load")  # fmt: skip
-    elif rest:
+    if rest:
         lock = pvr.lock_path(MANIFEST)
         known = pvr.read_lock(lock)
         unlocked = [n for n in rest if n not in known]

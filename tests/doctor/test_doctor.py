@@ -10,6 +10,7 @@ from pathlib import Path
 import pytest
 import timm
 import torch
+import yaml
 
 from afa.core.config import load_config
 from afa.doctor import project_sizes, pvr_dims, run_checks
@@ -78,24 +79,21 @@ def test_failures_name_their_fix(tiny, tmp_path):
 
 def test_weights_are_reported_pinned_by_the_manifest_or_the_lock(tmp_path):
     """PyPI weights are pinned by the manifest's sha256; the others by the weights lock, read through
-    afa.pvr's lock API (afa.pvr.lock's functions, handed over as afa.pvr would export them)."""
+    afa.pvr's read_lock (here with the lock in a temporary folder)."""
     import types
 
     import afa.pvr
-    from afa.pvr import lock as real
 
     names = ["efficientnet_lite0", "mae", "dino"]
-    if not hasattr(afa.pvr, "read_lock"):
-        line = _locked(afa.pvr, names)
-        assert "manifest's sha256: efficientnet_lite0" in line and "does not export read_lock" in line
-    lock = tmp_path / "weights.lock.yaml"
-    api = types.SimpleNamespace(read_lock=real.read_lock, lock_path=lambda manifest: lock)
+    lock = tmp_path / afa.pvr.LOCK_NAME
+    api = types.SimpleNamespace(read_lock=afa.pvr.read_lock, lock_path=lambda manifest: lock)
     line = _locked(api, names)
     assert "manifest's sha256: efficientnet_lite0" in line and f"not yet in {lock}: mae, dino" in line
-    real.record_lock(lock, "mae", {"file": "mae.pth", "sha256": "0" * 64, "size": 1, "revision": None})
+    lock.write_text(yaml.safe_dump({"mae": {"file": "mae.pth", "sha256": "0" * 64, "size": 1, "revision": None}}))
     line = _locked(api, names)
     assert f"not yet in {lock}: dino" in line and f"in {lock}: mae" in line
     assert _locked(api, []) == "nothing to lock"
+    assert "manifest's sha256: efficientnet_lite0" in _locked(afa.pvr, ["efficientnet_lite0"])
 
 
 def test_the_tiny_run_passes_on_cpu(tiny, tmp_path):
