@@ -26,11 +26,12 @@ if [[ $DEV == cuda ]]; then
 fi
 # sizes: the GPU run's, or tiny ones on the CPU (same steps, same table)
 if [[ $DEV == cuda ]]; then
-    FRAMES=512 FBATCH=64 TSIZES=vitb,r50 TSTEPS=200 TFRAMES=2000 NENVS="1 8 25" ESTEPS=40 VITN=20 CORES=8
+    FRAMES=512 FBATCH=64 VITB=64 TSIZES=vitb,r50 TSTEPS=200 TFRAMES=2000 NENVS="1 8 25" ESTEPS=40 VITN=20 CORES=8
 else
-    FRAMES=32 FBATCH=16 TSIZES=vitb TSTEPS=4 TFRAMES=64 NENVS="1 2 25" ESTEPS=3 VITN=2 CORES=2
+    # (ViT-B/16 in bf16 runs at a fraction of its fp32 rate on a CPU without bf16 units: batch 2, one pass)
+    FRAMES=32 FBATCH=16 VITB=2 TSIZES=vitb TSTEPS=4 TFRAMES=64 NENVS="1 2 4" ESTEPS=3 VITN=1 CORES=2
 fi
-export DEV VITN FBATCH TSTEPS
+export DEV VITN VITB TSTEPS
 
 "$PY" - <<'EOF'
 import os, torch
@@ -44,21 +45,29 @@ EOF
 
 step() { echo; echo "== $1 ($(date +%T))"; }
 
-step "0. preflight (python -m afa.doctor)"
-"$PY" -m afa.doctor --configfile tests/config/tiny.yaml --device "$DEV" --directory "$OUT" | tee "$OUT/preflight.txt"
-
-step "tiny config on $DEV, end to end"
+# the run's config: the tiny config on $DEV
 cat >"$OUT/cuda.yaml" <<EOF
 features: {batch_size: 16, device: $DEV}
 train: {steps: 20, batch_size: 32, lr: 0.001, warmup_steps: 5, hidden: [32, 32, 32], multi_seed: true, device: $DEV}
 evaluate: {domains: [id, lighting, texture], n_rollouts: 1, max_steps: 6, n_envs: 1, max_failed_fraction: 0.0,
            device: $DEV}
 EOF
-# on the CPU: the smallest grid with every rule kind (one PVR, two poolings, one seed)
-[[ $DEV == cuda ]] || printf 'pvrs: [random_vit_t16]\npoolings: [global, afa]\nseeds: [0]\n' >>"$OUT/cuda.yaml"
+# on the CPU: one PVR, two poolings, one seed, one demo, to the success table only (demos, features, training,
+# evaluation, report: 7 jobs); the test suite runs every rule of the tiny config (tests/conftest.py tiny_run)
+TARGET=()
+if [[ $DEV == cpu ]]; then
+    printf 'pvrs: [random_vit_t16]\npoolings: [global, afa]\nseeds: [0]\n' >>"$OUT/cuda.yaml"
+    printf 'demos: {n_episodes: 1, max_steps: 175, max_tries_factor: 3, n_val_episodes: 0}\n' >>"$OUT/cuda.yaml"
+    TARGET=(reports/table_success.csv)
+fi
+step "0. preflight (python -m afa.doctor)"
+"$PY" -m afa.doctor --configfile tests/config/tiny.yaml --configfile "$OUT/cuda.yaml" --device "$DEV" \
+    --directory "$OUT" | tee "$OUT/preflight.txt"
+
+step "tiny config on $DEV, end to end"
 start=$(date +%s)
-timeout 900 .venv/bin/snakemake --cores "$CORES" --configfile tests/config/tiny.yaml "$OUT/cuda.yaml" \
-    --directory "$OUT/tiny" --quiet >"$OUT/tiny.log" 2>&1 || { tail -40 "$OUT/tiny.log"; exit 1; }
+timeout 900 .venv/bin/snakemake --quiet --cores "$CORES" --configfile tests/config/tiny.yaml "$OUT/cuda.yaml" \
+    --directory "$OUT/tiny" "${TARGET[@]}" >"$OUT/tiny.log" 2>&1 || { tail -40 "$OUT/tiny.log"; exit 1; }
 echo "tiny run on $DEV: $(($(date +%s) - start)) s; $(grep -c . "$OUT/tiny/reports/table_success.csv") lines of table_success.csv"
 
 # the extraction stage is timed on the registry's random-weight ViT-Ti/16 and EfficientNet-Lite0 (ratio to their
@@ -68,7 +77,7 @@ timeout 300 "$PY" bench/bench_features.py --pvrs random_vit_t16 efficientnet_lit
     --batch-size "$FBATCH" --device "$DEV" --repeats 2 | tee "$OUT/features.txt"
 "$PY" - <<'EOF' | tee -a "$OUT/features.txt"
 import os, time, torch, timm
-dev, n, b = os.environ["DEV"], int(os.environ["VITN"]), int(os.environ["FBATCH"])
+dev, n, b = os.environ["DEV"], int(os.environ["VITN"]), int(os.environ["VITB"])
 sync = torch.cuda.synchronize if dev == "cuda" else (lambda: None)
 net = timm.create_model("vit_base_patch16_224", pretrained=False).to(dev).eval()
 x = torch.randn(b, 3, 224, 224, device=dev)
@@ -80,7 +89,7 @@ for name, ctx in [("fp32", torch.autocast(dev, enabled=False)), ("bf16", torch.a
         for _ in range(n):
             net.forward_features(x)
         sync()
-    print(f"ViT-B/16 bare forward_features {name}, batch {b}: {n * b / (time.perf_counter() - t):.0f} frames/s")
+    print(f"ViT-B/16 bare forward_features {name}, batch {b}: {n * b / (time.perf_counter() - t):.3g} frames/s")
 EOF
 
 step "2. training steps/s per pooling, 5 seeds stacked vs one at a time"
@@ -99,7 +108,7 @@ out = os.environ["OUT"]
 def rates(path, pattern):
     return [float(x) for x in re.findall(pattern, open(os.path.join(out, path)).read())]
 frames = 10 * 25 * 175  # tasks x demos x steps
-vit_fps = rates("features.txt", r"ViT-B/16 bare forward_features fp32, batch \d+: (\d+)")[0]
+vit_fps = rates("features.txt", r"ViT-B/16 bare forward_features fp32, batch \d+: ([\d.e+-]+) frames")[0]
 print(f"features: 15 PVRs x {frames} frames at the ViT-B fp32 bare rate {vit_fps:.0f}/s: "
       f"{15 * frames / vit_fps / 3600:.2f} h (upper bound for the ResNets)")
 rows = [r.split("|") for r in open(os.path.join(out, "train.txt")) if r.startswith("| ") and "C=" in r]
@@ -112,8 +121,9 @@ for r in rows:
     total += per_job * n_jobs
     print(f"train {size} {pooling}: {per_job / 3600:.2f} h a job (5 seeds stacked), {n_jobs} jobs")
 print(f"train, all 600 jobs: {total / 3600:.1f} h")
-eval_rate = rates("evaluate.txt", r"batched \(25 envs.*= ([\d.]+) env-steps/s")[0]
+n_envs, eval_rate = max((int(n), float(r)) for n, r in re.findall(
+    r"batched \((\d+) envs.*= ([\d.]+) env-steps/s", open(os.path.join(out, "evaluate.txt")).read()))
 env_steps = 600 * 5 * 3 * 25 * 175  # jobs x seeds x domains x rollouts x steps
-print(f"evaluate: {env_steps} env-steps at {eval_rate:.1f}/s (25 envs): {env_steps / eval_rate / 3600:.1f} h")
+print(f"evaluate: {env_steps} env-steps at {eval_rate:.1f}/s ({n_envs} envs): {env_steps / eval_rate / 3600:.1f} h")
 EOF
 echo; echo "logs: $OUT"
