@@ -29,7 +29,7 @@ if [[ $DEV == cuda ]]; then
     FRAMES=512 FBATCH=64 VITB=64 TSIZES=vitb,r50 TSTEPS=200 TFRAMES=2000 NENVS="1 8 25" ESTEPS=40 VITN=20 CORES=8
 else
     # (ViT-B/16 in bf16 runs at a fraction of its fp32 rate on a CPU without bf16 units: batch 2, one pass)
-    FRAMES=32 FBATCH=16 VITB=2 TSIZES=vitb TSTEPS=4 TFRAMES=64 NENVS="1 2 4" ESTEPS=3 VITN=1 CORES=2
+    FRAMES=32 FBATCH=16 VITB=2 TSIZES=vitb TSTEPS=2 TFRAMES=32 NENVS="1 2 4" ESTEPS=3 VITN=1 CORES=2
 fi
 export DEV VITN VITB TSTEPS
 
@@ -93,7 +93,7 @@ for name, ctx in [("fp32", torch.autocast(dev, enabled=False)), ("bf16", torch.a
 EOF
 
 step "2. training steps/s per pooling, 5 seeds stacked vs one at a time"
-timeout 300 "$PY" bench/bench_train.py --device "$DEV" --sizes "$TSIZES" --steps "$TSTEPS" --frames "$TFRAMES" --skip-processes | tee "$OUT/train.txt"
+timeout 900 "$PY" bench/bench_train.py --device "$DEV" --sizes "$TSIZES" --steps "$TSTEPS" --frames "$TFRAMES" --skip-processes | tee "$OUT/train.txt"
 
 step "3. lockstep evaluation, EGL on the GPU"
 for n in $NENVS; do
