@@ -15,6 +15,10 @@ from pathlib import Path
 
 import pytest
 
+# The project's default backend (afa.sim.gl), set before any test module imports mujoco: a test that
+# imports mujoco directly would otherwise pick GLFW, which aborts the process without a display.
+os.environ.setdefault("MUJOCO_GL", "egl")
+
 ROOT = Path(__file__).resolve().parents[1]
 TINY = ROOT / "tests" / "config" / "tiny.yaml"
 

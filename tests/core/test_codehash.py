@@ -33,7 +33,7 @@ def test_hash_ignores_comments_formatting_and_docstrings_but_not_code(tmp_path):
     pkg, scripts = _copy(tmp_path)
     script = scripts / "evaluate.py"
     before = code_hash(script, root=pkg)
-    target = pkg / "evaluate.py"
+    target = pkg / "evaluation" / "evaluate.py"
     text = target.read_text()
     target.write_text(
         '"""Another docstring."""\n# a comment\n\n\n' + text.split('"""', 2)[2].lstrip("\n") + "\n\n# end\n"
@@ -43,5 +43,5 @@ def test_hash_ignores_comments_formatting_and_docstrings_but_not_code(tmp_path):
     assert code_hash(script, root=pkg) != before
     # a module the job does not import changes nothing
     target.write_text(text)
-    (pkg / "train.py").write_text((pkg / "train.py").read_text() + "\nCHANGED = 1\n")
+    (pkg / "policy" / "train.py").write_text((pkg / "policy" / "train.py").read_text() + "\nCHANGED = 1\n")
     assert code_hash(script, root=pkg) == before
