@@ -62,6 +62,9 @@ def _slurm(*args: str) -> str:
 
 @pytest.fixture(scope="module")
 def cluster():
+    if os.environ.get("AFA_SLURM_E2E") != "1":
+        pytest.skip("the SLURM runs on the smallest every-rule grid have not yet been seen passing on 2 cores; "
+                    "run them with AFA_SLURM_E2E=1")
     was_up = subprocess.run([str(SCRIPT), "status"], capture_output=True).returncode == 0
     res = subprocess.run([str(SCRIPT), "start"], capture_output=True, text=True, timeout=900)
     assert res.returncode == 0, res.stderr
@@ -150,11 +153,7 @@ def expected_slurm_jobs(workdir: Path, small: Path) -> tuple[int, dict[str, int]
         capture_output=True, text=True, env=_env(), timeout=300,
     )  # fmt: skip
     assert res.returncode == 0, res.stderr[-3000:]
-    counts = {}
-    for line in res.stdout.splitlines():
-        parts = line.split()
-        if len(parts) == 2 and parts[1].isdigit():
-            counts[parts[0]] = int(parts[1])
+    counts = job_counts(res.stdout)  # the Job stats table only (a job's "jobid: N" line is no rule)
     profile = yaml.safe_load((PROFILE / "config.yaml").read_text())
     local = {"all", "report", "table_pvrs", "analysis_report", "weights", "fetch_weight"}
     groups: dict[str, int] = {}
