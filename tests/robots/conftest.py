@@ -69,3 +69,39 @@ def entry(path: Path, **kw) -> dict:
     base = {"name": "tiny_so101", "root": str(path), "camera": CAMERA, "fps": FPS,
             "train_episodes": [0, 1, 2], "test_episodes": [3], "ood_episodes": list(OOD)}
     return {**base, **kw}
+
+
+def import_features_train(ds, root: Path, pvr: str, cfg, seeds=(0,), poolings=("global", "afa")):
+    """The real branch on a dataset entry, as its rules run it: every split imported to the demos layout,
+    its features extracted, then one policy per (pooling, seed) trained with min-max action normalisation.
+
+    Returns ({split: (demos, features)}, {pooling: [policy.pt of each seed]}).
+    """
+    from afa.policy.train import train_policies
+    from afa.pvr.features import extract_features
+    from afa.robots.importer import import_split
+
+    paths = {}
+    for split in ds.splits():
+        name = ds.name if split == "train" else f"{ds.name}-{split}"
+        demos = root / "demos" / f"{name}.h5"
+        import_split(ds, split, demos, progress=False)
+        feats = root / "features" / pvr / f"{name}.h5"
+        extract_features(pvr, demos, feats, batch_size=16, device="cpu", progress=False)
+        paths[split] = (demos, feats)
+    policies = {}
+    for pooling in poolings:
+        outs = [root / "policies" / pvr / pooling / ds.name / f"seed{s}" for s in seeds]
+        train_policies(
+            paths["train"][1],
+            paths["train"][0],
+            pooling,
+            list(seeds),
+            cfg,
+            outs,
+            progress=False,
+            stacked=False,
+            action_norm="minmax",
+        )
+        policies[pooling] = [o / "policy.pt" for o in outs]
+    return paths, policies

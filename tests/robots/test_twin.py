@@ -12,6 +12,8 @@ import pytest
 
 os.environ.setdefault("MUJOCO_GL", "egl")
 
+from conftest import import_features_train  # noqa: E402
+
 from afa.robots.deploy import PolicyRunner, main, run_loop  # noqa: E402
 from afa.robots.source import RealDataset, check_source  # noqa: E402
 
@@ -27,32 +29,27 @@ JOINTS = ("shoulder_pan", "shoulder_lift", "elbow_flex", "wrist_flex", "wrist_ro
 
 @pytest.fixture(scope="module")
 def twin_run(tmp_path_factory):
-    from afa.policy.train import TrainConfig, train_policies
-    from afa.pvr.features import extract_features
-    from afa.robots.importer import import_split
+    from afa.policy.train import TrainConfig
     from afa.sim.so101 import record_demos
 
     root = tmp_path_factory.mktemp("twin")
     stats = record_demos(root / "so101_twin", n_episodes=2, height=H, width=W)
-    ds = RealDataset.from_dict({"name": "so101_twin", "root": str(root / "so101_twin"),
-                                "camera": "observation.images.top", "fps": 10, "masks": True,
-                                "train_episodes": [0], "test_episodes": [1]})
-    paths = {}
-    for split in ("train", "test"):
-        name = ds.name if split == "train" else f"{ds.name}-{split}"
-        demos = root / "demos" / f"{name}.h5"
-        import_split(ds, split, demos, progress=False)
-        feats = root / "features" / PVR / f"{name}.h5"
-        extract_features(PVR, demos, feats, batch_size=16, device="cpu", progress=False)
-        paths[split] = (demos, feats)
-    cfg = TrainConfig(steps=30, batch_size=16, lr=3e-3, warmup_steps=5, hidden=(32, 32), eval_every=30,
-                      device="cpu")
-    policies = {}
-    for pooling in ("global", "afa"):
-        out = root / "policies" / PVR / pooling / ds.name / "seed0"
-        train_policies(paths["train"][1], paths["train"][0], pooling, [0], cfg, [out], progress=False,
-                       stacked=False, action_norm="minmax")
-        policies[pooling] = out / "policy.pt"
+    ds = RealDataset.from_dict(
+        {
+            "name": "so101_twin",
+            "root": str(root / "so101_twin"),
+            "camera": "observation.images.top",
+            "fps": 10,
+            "masks": True,
+            "train_episodes": [0],
+            "test_episodes": [1],
+        }
+    )
+    cfg = TrainConfig(
+        steps=30, batch_size=16, lr=3e-3, warmup_steps=5, hidden=(32, 32), eval_every=30, device="cpu"
+    )
+    paths, trained = import_features_train(ds, root, PVR, cfg)
+    policies = {pooling: outs[0] for pooling, outs in trained.items()}
     return root, ds, stats, paths, policies
 
 
@@ -92,8 +89,22 @@ def test_deploy_loop_drives_the_twin_closed_loop(twin_run):
 
 def test_deploy_cli_runs_the_twin(twin_run, capsys):
     _, _, _, _, policies = twin_run
-    main(["--robot", "twin", "--policy", str(policies["global"]), "--domain", "lighting", "--steps", "3",
-          "--height", str(H), "--width", str(W)])
+    main(
+        [
+            "--robot",
+            "twin",
+            "--policy",
+            str(policies["global"]),
+            "--domain",
+            "lighting",
+            "--steps",
+            "3",
+            "--height",
+            str(H),
+            "--width",
+            str(W),
+        ]
+    )
     assert "twin lighting seed 0 rollout 0" in capsys.readouterr().out
 
 
@@ -104,7 +115,9 @@ def test_closed_loop_table_ii(twin_run, tmp_path):
     csvs = []
     for pooling, path in policies.items():
         out = tmp_path / f"{pooling}.csv"
-        evaluate_twin([path], ["id", "ood"], 2, 3, out, strip_dir=tmp_path / "strips" / pooling, height=H, width=W)
+        evaluate_twin(
+            [path], ["id", "ood"], 2, 3, out, strip_dir=tmp_path / "strips" / pooling, height=H, width=W
+        )
         csvs.append(out)
     df = pd.read_csv(csvs[0])
     assert len(df) == 4 and set(df["domain"]) == {"id", "ood"} and (df["steps"] == 3).all()
