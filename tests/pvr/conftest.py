@@ -5,6 +5,7 @@ from __future__ import annotations
 import copy
 import dataclasses
 import functools
+import gc
 
 import pytest
 import torch
@@ -13,17 +14,18 @@ from afa.pvr import get_spec
 from afa.pvr.registry import _wrap
 
 
-@functools.cache
+@functools.lru_cache(maxsize=3)  # the last three architectures: the tests take an entry's siblings in a row
 def _architecture(timm_name: str, kwargs: str, scaled_input: bool, scale_rule: str, name: str):
     return get_spec(name).build()
 
 
-@functools.cache
 def random_pvr(name: str):
-    """The entry's PVR with random weights (not loaded from any file).
+    """The entry's PVR with random weights (not loaded from any file): a fresh copy at every call.
 
     Entries sharing an architecture (five ViT-B/16s, seven ResNet-50s) copy one build: the weights
     differ from ``create_pvr(name, pretrained=False)``'s seeded ones, which the tests do not rely on.
+    Only the last three builds are kept, not the copies: a copy per entry and a build per architecture held
+    ~5.5 GB of the pytest process.
     """
     spec = get_spec(name)
     key = _key(name)
@@ -45,7 +47,7 @@ def _names():
 
 @pytest.fixture(scope="session")
 def built():
-    """``built(name)``: the entry's PVR with random weights, built once per session."""
+    """``built(name)``: the entry's PVR with random weights (its architecture built once per session)."""
     return random_pvr
 
 
@@ -71,3 +73,11 @@ def shallow(monkeypatch):
         return registry._wrap(spec, spec.build(), True, None)
 
     return fn
+
+
+@pytest.fixture(scope="module", autouse=True)
+def _free_builds():
+    """A test file's builds are dropped when it ends: the worker that runs it goes on to other files."""
+    yield
+    _architecture.cache_clear()
+    gc.collect()
