@@ -62,9 +62,6 @@ def _slurm(*args: str) -> str:
 
 @pytest.fixture(scope="module")
 def cluster():
-    if os.environ.get("AFA_SLURM_E2E") != "1":
-        pytest.skip("the SLURM runs on the smallest every-rule grid have not yet been seen passing on 2 cores; "
-                    "run them with AFA_SLURM_E2E=1")
     was_up = subprocess.run([str(SCRIPT), "status"], capture_output=True).returncode == 0
     res = subprocess.run([str(SCRIPT), "start"], capture_output=True, text=True, timeout=900)
     assert res.returncode == 0, res.stderr
@@ -225,7 +222,10 @@ def test_tiny_run_through_the_slurm_profile_equals_the_local_run(cluster, local_
     assert sum(comment.startswith("rule_assess") for _, _, comment in jobs) >= 1  # group jobs ran
     assert all(state == "COMPLETED" for job_id, state in states.items() if job_id != killed), jobs
     # the preflight ran on the cluster before the demos (its report is their input) and passed
-    assert text.index("rule preflight:") < text.index("rule demos:"), text[-6000:]
+    # (the profile's log names a cluster job by its submission and its end, not by a "rule x:" header)
+    preflight_done = re.search(r"Finished jobid: \d+ \(Rule: preflight\)", text)
+    first_demos = re.search(r"slurm_logs/rule_demos(_val)?/", text)
+    assert preflight_done and first_demos and preflight_done.start() < first_demos.start(), text[-6000:]
     assert "6 of 6 checks passed" in (tmp_path / "run/results/preflight.txt").read_text()
     _same_outputs(
         tmp_path / "run", local_run, _local_small_report(local_run, small_config, tmp_path / "report")
