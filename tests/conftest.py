@@ -2,18 +2,24 @@
 
 ``tiny_run`` runs every rule of tests/config/tiny.yaml once, in a session temporary folder (never the
 repository's results/), the first time a test asks for it; the end-to-end test asserts on it and the
-SLURM tests compare their runs with it. Each pytest process gets its own folder, so concurrent test runs
-of other people do not collide.
+SLURM tests compare their runs with it. The suite runs in two pytest-xdist workers (pyproject.toml), one
+test file per worker at a time, the longest files first (``pytest_collection_modifyitems``); the workers
+share one tiny run through a file lock, so it runs once per session whichever worker asks first. Each
+session gets its own folder, so concurrent test runs of other people do not collide. The terminal summary
+ends with the peak memory of every pytest process and the tests that raised it most.
 """
 
 from __future__ import annotations
 
+import json
 import os
+import resource
 import subprocess
 import sys
 from pathlib import Path
 
 import pytest
+from filelock import FileLock
 
 # The project's default backend (afa.sim.gl), set before any test module imports mujoco: a test that
 # imports mujoco directly would otherwise pick GLFW, which aborts the process without a display.
@@ -27,14 +33,92 @@ def snakemake_env() -> dict[str, str]:
     return dict(os.environ, MUJOCO_GL=os.environ.get("MUJOCO_GL", "egl"))
 
 
+def _session_root(tmp_path_factory) -> Path:
+    """The folder every worker of this session shares (the parent of the workers' own base folders)."""
+    base = tmp_path_factory.getbasetemp()
+    return base.parent if os.environ.get("PYTEST_XDIST_WORKER") else base
+
+
 @pytest.fixture(scope="session")
 def tiny_run(tmp_path_factory) -> tuple[Path, subprocess.CompletedProcess]:
     """(run folder, the finished snakemake process) of the whole tiny DAG, run locally on 2 cores."""
-    workdir = tmp_path_factory.mktemp("tiny_run")
-    # about 4 min on 2 idle cores; the timeout leaves room for a machine that others share
-    res = subprocess.run(
-        [sys.executable, "-m", "snakemake", "--snakefile", str(ROOT / "Snakefile"), "--cores", "2",
-         "--configfile", str(TINY), "--directory", str(workdir)],
-        cwd=ROOT, env=snakemake_env(), capture_output=True, text=True, timeout=3600,
-    )  # fmt: skip
-    return workdir, res
+    root = _session_root(tmp_path_factory)
+    workdir, record = root / "tiny_run", root / "tiny_run.json"
+    with FileLock(str(root / "tiny_run.lock")):
+        if not record.exists():
+            workdir.mkdir(exist_ok=True)
+            # about 4 min on 2 idle cores; the timeout leaves room for a machine that others share
+            res = subprocess.run(
+                [sys.executable, "-m", "snakemake", "--snakefile", str(ROOT / "Snakefile"), "--cores", "2",
+                 "--configfile", str(TINY), "--directory", str(workdir)],
+                cwd=ROOT, env=snakemake_env(), capture_output=True, text=True, timeout=3600,
+            )  # fmt: skip
+            tmp = record.with_suffix(".part")
+            tmp.write_text(json.dumps({"args": res.args, "returncode": res.returncode,
+                                       "stdout": res.stdout, "stderr": res.stderr}))  # fmt: skip
+            tmp.replace(record)
+    done = json.loads(record.read_text())
+    return workdir, subprocess.CompletedProcess(**done)
+
+
+def _file_rank(items) -> int:
+    """When a test file runs: the SLURM runs first, then the other slow files that do not wait for the tiny
+    run, then the quick ones, and the files that wait for the tiny run last (by then it is done). xdist hands
+    the files out in this order (--no-loadscope-reorder): the longest ones start first, not last."""
+    marks = {m.name for item in items for m in item.iter_markers()}
+    if "slurm" in marks:
+        return 0
+    if any("tiny_run" in item.fixturenames for item in items):
+        return 3
+    return 1 if marks & {"slow", "e2e"} else 2
+
+
+def pytest_collection_modifyitems(config, items):
+    by_file: dict[str, list] = {}
+    for item in items:
+        by_file.setdefault(item.nodeid.split("::")[0], []).append(item)
+    ranked = sorted(by_file.values(), key=_file_rank)  # stable: collection order within a rank
+    items[:] = [item for group in ranked for item in group]
+
+
+def _peak_rss_mb() -> float:
+    return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024  # ru_maxrss is in KiB on Linux
+
+
+_RAISES: list[tuple[float, str]] = []  # (MiB the test raised its process's peak by, test id)
+
+
+@pytest.hookimpl(wrapper=True)
+def pytest_runtest_protocol(item, nextitem):
+    before = _peak_rss_mb()
+    try:
+        return (yield)
+    finally:
+        if (raised := _peak_rss_mb() - before) > 128:
+            _RAISES.append((raised, item.nodeid))
+
+
+def pytest_sessionfinish(session):
+    workeroutput = getattr(session.config, "workeroutput", None)
+    if workeroutput is not None:  # an xdist worker: its peak goes back to the controller
+        workeroutput["peak_rss_mb"] = _peak_rss_mb()
+        workeroutput["rss_raises"] = json.dumps(_RAISES)
+
+
+_PEAKS: dict[str, float] = {}
+
+
+@pytest.hookimpl(optionalhook=True)
+def pytest_testnodedown(node, error):
+    peak = getattr(node, "workeroutput", {}).get("peak_rss_mb")
+    if peak is not None:
+        _PEAKS[node.gateway.id] = peak
+        _RAISES.extend(tuple(r) for r in json.loads(node.workeroutput.get("rss_raises", "[]")))
+
+
+def pytest_terminal_summary(terminalreporter):
+    peaks = dict(_PEAKS, controller=_peak_rss_mb())
+    terminalreporter.write_line(
+        "peak memory (RSS) per pytest process: "
+        + ", ".join(f"{k} {v / 1024:.2f} GiB" for k, v in sorted(peaks.items()))
+    )

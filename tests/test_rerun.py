@@ -20,6 +20,8 @@ from dry_run import job_counts
 ROOT = Path(__file__).resolve().parents[1]
 COPIED = ["Snakefile", "config.yaml", "afa", "workflow", "config", "resources", "profiles"]
 TINY = ["--configfile", "tests/config/tiny.yaml"]
+# each test plans or runs the tiny DAG in a copy of the repository: 10-50 s apiece on 2 cores
+pytestmark = pytest.mark.slow
 
 
 class Repo:
