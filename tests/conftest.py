@@ -6,7 +6,7 @@ SLURM tests compare their runs with it. The suite runs in two pytest-xdist worke
 test file per worker at a time, the longest files first (``pytest_collection_modifyitems``); the workers
 share one tiny run through a file lock, so it runs once per session whichever worker asks first. Each
 session gets its own folder, so concurrent test runs of other people do not collide. The terminal summary
-ends with the peak memory of every pytest process and the tests that raised it most.
+ends with the peak memory of every pytest process.
 """
 
 from __future__ import annotations
@@ -85,24 +85,10 @@ def _peak_rss_mb() -> float:
     return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024  # ru_maxrss is in KiB on Linux
 
 
-_RAISES: list[tuple[float, str]] = []  # (MiB the test raised its process's peak by, test id)
-
-
-@pytest.hookimpl(wrapper=True)
-def pytest_runtest_protocol(item, nextitem):
-    before = _peak_rss_mb()
-    try:
-        return (yield)
-    finally:
-        if (raised := _peak_rss_mb() - before) > 128:
-            _RAISES.append((raised, item.nodeid))
-
-
 def pytest_sessionfinish(session):
     workeroutput = getattr(session.config, "workeroutput", None)
     if workeroutput is not None:  # an xdist worker: its peak goes back to the controller
         workeroutput["peak_rss_mb"] = _peak_rss_mb()
-        workeroutput["rss_raises"] = json.dumps(_RAISES)
 
 
 _PEAKS: dict[str, float] = {}
@@ -113,7 +99,6 @@ def pytest_testnodedown(node, error):
     peak = getattr(node, "workeroutput", {}).get("peak_rss_mb")
     if peak is not None:
         _PEAKS[node.gateway.id] = peak
-        _RAISES.extend(tuple(r) for r in json.loads(node.workeroutput.get("rss_raises", "[]")))
 
 
 def pytest_terminal_summary(terminalreporter):

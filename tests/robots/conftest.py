@@ -92,16 +92,7 @@ def import_features_train(ds, root: Path, pvr: str, cfg, seeds=(0,), poolings=("
     policies = {}
     for pooling in poolings:
         outs = [root / "policies" / pvr / pooling / ds.name / f"seed{s}" for s in seeds]
-        train_policies(
-            paths["train"][1],
-            paths["train"][0],
-            pooling,
-            list(seeds),
-            cfg,
-            outs,
-            progress=False,
-            stacked=False,
-            action_norm="minmax",
-        )
+        train_policies(paths["train"][1], paths["train"][0], pooling, list(seeds), cfg, outs, progress=False,
+                       stacked=False, action_norm="minmax")
         policies[pooling] = [o / "policy.pt" for o in outs]
     return paths, policies

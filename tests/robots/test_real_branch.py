@@ -31,9 +31,8 @@ def trained(tiny_so101, tmp_path_factory):
     """Demos of every split, their features and afa/pvr policies of two seeds (all in one folder)."""
     root = tmp_path_factory.mktemp("real")
     ds = RealDataset.from_dict(entry(tiny_so101))
-    cfg = TrainConfig(
-        steps=60, batch_size=16, lr=3e-3, warmup_steps=5, hidden=(32, 32), eval_every=30, device="cpu"
-    )
+    cfg = TrainConfig(steps=60, batch_size=16, lr=3e-3, warmup_steps=5, hidden=(32, 32),
+                      eval_every=30, device="cpu")
     paths, policies = import_features_train(ds, root, PVR, cfg, seeds=SEEDS)
     return root, ds, paths, policies
 
@@ -58,13 +57,8 @@ def test_offline_errors_match_an_independent_computation(trained):
         act, prop = d["actions"][:].astype(np.float64), d["proprio"][:]
         tok, glob = f["tokens"][:], f["global"][:]
     with torch.no_grad():
-        pred = (
-            policy.act(
-                torch.from_numpy(tok), torch.from_numpy(glob), torch.from_numpy(prop), deterministic=True
-            )
-            .double()
-            .numpy()
-        )  # robot units
+        pred = policy.act(torch.from_numpy(tok), torch.from_numpy(glob), torch.from_numpy(prop),
+                          deterministic=True).double().numpy()  # robot units
     center, scale = policy.action_center.double().numpy(), policy.action_scale.double().numpy()
     z_err = (pred - act) / scale  # normalised units: (pred - c) / s - (act - c) / s
     assert row["split"] == "ood" and row["n_frames"] == 20 and row["seed"] == 1
@@ -98,9 +92,7 @@ def test_offline_table_figure_and_attention(trained, tmp_path):
     for name in ("fig.pdf", "fig_attention_real.pdf"):
         assert (tmp_path / name).read_bytes()[:4] == b"%PDF"
     # the paper's Fig. 6 pairs PVR (its own CLS attention) with PVR+AFA (the query's)
-    plot_attention_real(
-        [policies["global"][0], policies["afa"][0]], splits, tmp_path / "both.pdf", frames_per_split=2
-    )
+    plot_attention_real([policies["global"][0], policies["afa"][0]], splits, tmp_path / "both.pdf", frames_per_split=2)
     assert (tmp_path / "both.pdf").read_bytes()[:4] == b"%PDF"
 
 
@@ -158,9 +150,7 @@ def test_deploy_loop_drives_a_robot_interface(trained, tiny_so101):
     robot = RecordedSO101(tiny_so101, episode=3)
     runner.check_robot(robot)
     sleeps, clock = [], iter(np.arange(0, 100, 0.01))
-    actions = run_loop(
-        robot, runner, runner.fps, max_steps=6, clock=lambda: float(next(clock)), sleep=sleeps.append
-    )
+    actions = run_loop(robot, runner, runner.fps, max_steps=6, clock=lambda: float(next(clock)), sleep=sleeps.append)
     assert len(robot.sent) == 6 and robot.sent == actions and not robot.is_connected
     assert sleeps == pytest.approx([0.1 - 0.01] * 6)  # paced at the dataset's 10 fps
     lo, hi = runner.low.numpy(), runner.high.numpy()
@@ -170,12 +160,8 @@ def test_deploy_loop_drives_a_robot_interface(trained, tiny_so101):
     # the deploy path gives the same actions as the policy on the cached features of those frames
     policy, _ = load_policy(policies["afa"][0])
     with h5py.File(paths["test"][0], "r") as d, h5py.File(paths["test"][1], "r") as f:
-        ref = policy.act(
-            torch.from_numpy(f["tokens"][:6]),
-            torch.from_numpy(f["global"][:6]),
-            torch.from_numpy(d["proprio"][:6]),
-            deterministic=True,
-        ).clamp(runner.low, runner.high)
+        ref = policy.act(torch.from_numpy(f["tokens"][:6]), torch.from_numpy(f["global"][:6]),
+                         torch.from_numpy(d["proprio"][:6]), deterministic=True).clamp(runner.low, runner.high)
         state = d["proprio"][:6]
     ref = np.minimum(np.maximum(ref.numpy(), state - 5.0), state + 5.0)
     got = np.array([[a[f"{j}.pos"] for j in JOINTS] for a in actions])

@@ -34,23 +34,13 @@ def twin_run(tmp_path_factory):
 
     root = tmp_path_factory.mktemp("twin")
     stats = record_demos(root / "so101_twin", n_episodes=2, height=H, width=W)
-    ds = RealDataset.from_dict(
-        {
-            "name": "so101_twin",
-            "root": str(root / "so101_twin"),
-            "camera": "observation.images.top",
-            "fps": 10,
-            "masks": True,
-            "train_episodes": [0],
-            "test_episodes": [1],
-        }
-    )
-    cfg = TrainConfig(
-        steps=30, batch_size=16, lr=3e-3, warmup_steps=5, hidden=(32, 32), eval_every=30, device="cpu"
-    )
+    ds = RealDataset.from_dict({"name": "so101_twin", "root": str(root / "so101_twin"),
+                                "camera": "observation.images.top", "fps": 10, "masks": True,
+                                "train_episodes": [0], "test_episodes": [1]})
+    cfg = TrainConfig(steps=30, batch_size=16, lr=3e-3, warmup_steps=5, hidden=(32, 32), eval_every=30,
+                      device="cpu")
     paths, trained = import_features_train(ds, root, PVR, cfg)
-    policies = {pooling: outs[0] for pooling, outs in trained.items()}
-    return root, ds, stats, paths, policies
+    return root, ds, stats, paths, {pooling: outs[0] for pooling, outs in trained.items()}
 
 
 def test_demos_open_in_lerobot_with_follower_names(twin_run):
@@ -89,22 +79,8 @@ def test_deploy_loop_drives_the_twin_closed_loop(twin_run):
 
 def test_deploy_cli_runs_the_twin(twin_run, capsys):
     _, _, _, _, policies = twin_run
-    main(
-        [
-            "--robot",
-            "twin",
-            "--policy",
-            str(policies["global"]),
-            "--domain",
-            "lighting",
-            "--steps",
-            "3",
-            "--height",
-            str(H),
-            "--width",
-            str(W),
-        ]
-    )
+    main(["--robot", "twin", "--policy", str(policies["global"]), "--domain", "lighting", "--steps", "3",
+          "--height", str(H), "--width", str(W)])
     assert "twin lighting seed 0 rollout 0" in capsys.readouterr().out
 
 
@@ -115,9 +91,7 @@ def test_closed_loop_table_ii(twin_run, tmp_path):
     csvs = []
     for pooling, path in policies.items():
         out = tmp_path / f"{pooling}.csv"
-        evaluate_twin(
-            [path], ["id", "ood"], 2, 3, out, strip_dir=tmp_path / "strips" / pooling, height=H, width=W
-        )
+        evaluate_twin([path], ["id", "ood"], 2, 3, out, strip_dir=tmp_path / "strips" / pooling, height=H, width=W)
         csvs.append(out)
     df = pd.read_csv(csvs[0])
     assert len(df) == 4 and set(df["domain"]) == {"id", "ood"} and (df["steps"] == 3).all()
