@@ -19,7 +19,7 @@ import numpy as np
 
 from afa.sim.so101.layout import BOX_HALF, CAN_HEIGHT, CAN_XY
 
-__all__ = ["Phase", "Expert", "solve_ik", "grasp_point", "GRASP_JAW_ANGLE"]
+__all__ = ["Phase", "Expert", "solve_ik", "grasp_point", "gravity_feedforward", "GRASP_JAW_ANGLE"]
 
 GRASP_JAW_ANGLE = 0.46  # rad: the pads parallel, 40 mm apart (the package's model)
 OPEN_DEG, CLOSED_DEG = 60.0, 0.0  # gripper command, follower units (0-100)
@@ -28,7 +28,6 @@ CARRY_Z = CAN_HEIGHT + BOX_HALF + 0.015  # grasp point height while carrying: th
 RELEASE_Z = CAN_HEIGHT + BOX_HALF + 0.006
 FAST, SLOW = 0.03, 0.012  # largest step of the grasp point per control step (m)
 TOL = 0.005
-MAX_LEAD = 0.03  # the aimed point stays this close to the measured grasp point (m)
 HOLD = {"close": 6, "open": 5}
 TIMEOUT = 40
 
@@ -108,6 +107,24 @@ def solve_ik(model: Any, scratch: Any, q0: np.ndarray, target: np.ndarray, jaw_d
     return q
 
 
+def gravity_feedforward(sim: Any, scratch: Any, arm_q: np.ndarray) -> np.ndarray:
+    """Offsets (rad, 5) that make the arm's position actuators hold ``arm_q`` against gravity.
+
+    At rest a position actuator of gain ``kp`` settles where ``kp (ctrl - q)`` equals the joint's bias force
+    (gravity, here with zero velocity), so ``ctrl = q + qfrc_bias(q) / kp``. The bias force is that of the
+    scene in ``sim`` with the arm at ``arm_q`` (``scratch`` is an ``MjData`` of the model; overwritten).
+    """
+    import mujoco
+
+    m = sim.model
+    scratch.qpos[:] = sim.data.qpos
+    scratch.qpos[sim.qadr[:5]] = arm_q
+    scratch.qvel[:] = 0.0
+    mujoco.mj_forward(m, scratch)
+    kp = m.actuator_gainprm[sim.act_ids[:5], 0] * m.actuator_gear[sim.act_ids[:5], 0]
+    return scratch.qfrc_bias[sim.dadr[:5]] / kp
+
+
 def _cube_jaw_dir(yaw: float, current: np.ndarray) -> np.ndarray:
     """The face normal of a cube of ``yaw`` (k * 90 degrees) nearest the jaw axis's present direction."""
     cand = [np.array([np.cos(yaw + k * np.pi / 2), np.sin(yaw + k * np.pi / 2)]) for k in range(4)]
@@ -126,7 +143,6 @@ class Expert:
         self.n = 0
         self.jaw_dir: np.ndarray | None = None
         self.goal = np.zeros(3)
-        self.aim: np.ndarray | None = None
 
     @property
     def done(self) -> bool:
@@ -154,7 +170,6 @@ class Expert:
     def _advance(self) -> None:
         self.phase = _ORDER[_ORDER.index(self.phase) + 1]
         self.n = 0
-        self.aim = None
 
     def act(self) -> np.ndarray:
         sim, m = self.sim, self.sim.model
@@ -176,18 +191,14 @@ class Expert:
             self._advance()
         self.n += 1
         if self.phase in (Phase.CLOSE, Phase.OPEN, Phase.DONE):
-            arm = sim.data.ctrl[sim.act_ids[:5]].copy()  # hold the last targets
+            arm = q  # hold where the arm is
         else:
             step = SLOW if self.phase in (Phase.DESCEND, Phase.LOWER) else FAST
-            # aim: an integrator on the grasp point's error, so the actuators' sag under load is made up
-            aim = gp if self.aim is None else self.aim
             d = self.goal - gp
-            nxt = aim + d * min(1.0, step / max(np.linalg.norm(d), 1e-9))
-            lag = nxt - gp
-            nxt = gp + lag * min(1.0, MAX_LEAD / max(np.linalg.norm(lag), 1e-9))
-            self.aim = nxt
+            nxt = gp + d * min(1.0, step / max(np.linalg.norm(d), 1e-9))
             w = 0.03 if self.phase in (Phase.LIFT, Phase.CARRY, Phase.LOWER) else 0.1
             arm = solve_ik(m, self.scratch, q, nxt, self.jaw_dir, weight=w)
+        arm = arm + gravity_feedforward(sim, self.scratch, arm)
         closed = self.phase in (Phase.CLOSE, Phase.LIFT, Phase.CARRY, Phase.LOWER)
         grip = CLOSED_DEG if closed else OPEN_DEG
         from afa.sim.so101.env import to_lerobot

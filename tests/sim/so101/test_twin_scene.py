@@ -129,6 +129,43 @@ def test_expert_completes_a_layout(sim):
     assert score == 1.0 and steps < 80
 
 
+def test_gravity_feedforward_holds_a_pose_the_bare_targets_sag_from(sim):
+    import mujoco
+
+    from afa.sim.so101.expert import gravity_feedforward
+
+    scratch = mujoco.MjData(sim.model)
+    sim.reset(sample_layout("id", 0, 0))
+    q = np.deg2rad([10.0, -10.0, 20.0, 60.0, 0.0])  # arm reaching out: shoulder and elbow carry its weight
+    drift = {}
+    for ff in (False, True):
+        sim.data.qpos[sim.qadr[:5]] = q
+        sim.data.qvel[:] = 0.0
+        mujoco.mj_forward(sim.model, sim.data)
+        ctrl = q + (gravity_feedforward(sim, scratch, q) if ff else 0.0)
+        target = np.concatenate([to_lerobot(sim.model, np.concatenate([ctrl, [0.0]]))[:5], [60.0]])
+        for _ in range(10):  # 1 s
+            sim.step(target)
+        drift[ff] = float(np.rad2deg(np.abs(sim.data.qpos[sim.qadr[:5]] - q)).max())
+    assert drift[True] < 0.1 < 1.0 < drift[False], drift  # bare: 1.4 degrees of sag in 1 s
+
+
+def test_expert_action_is_a_function_of_state_and_phase(sim):
+    """No hidden memory: a fresh expert told only the phase (and its step count) acts the same at every step."""
+    from afa.sim.so101.expert import Expert
+
+    sim.reset(sample_layout("id", 0, 3))
+    expert = Expert(sim)
+    for _ in range(40):
+        a = expert.act()
+        fresh = Expert(sim)
+        fresh.phase, fresh.n, fresh.jaw_dir = expert.phase, expert.n - 1, expert.jaw_dir
+        assert fresh.act() == pytest.approx(a, abs=1e-9)
+        sim.step(a)
+        if expert.done:
+            break
+
+
 def test_masks_label_robot_box_can_and_items(sim):
     sim.reset(sample_layout("ood", 0, 1))
     m = sim.masks("top")
