@@ -21,7 +21,7 @@ import numpy as np
 
 from afa.core.utils import stable_hash
 
-__all__ = ["RolloutResult", "SlotScheduler", "run_rollouts", "action_generator", "frame_steps"]
+__all__ = ["RolloutResult", "SlotScheduler", "run_rollouts", "run_actor_rollouts", "action_generator", "frame_steps"]
 
 log = logging.getLogger(__name__)
 
@@ -193,21 +193,40 @@ def run_rollouts(policy: Any, pvr: Any, env_cfg: Any, cfg: Any, seed: int, devic
     """
     import torch
 
+    uses_tokens = getattr(getattr(policy, "pooling", None), "uses_tokens", True)
+    n_envs, size = min(cfg.n_envs, len(cfg.domains) * cfg.n_rollouts), env_cfg.image_size
+    images = np.empty((max(n_envs, 1), size, size, 3), dtype=np.uint8)  # reused every step
+    proprio = np.empty((max(n_envs, 1), 4), dtype=np.float32)
+
+    def actor(active: list[_Slot], t: dict[str, float]) -> np.ndarray:
+        return _actions(policy, pvr, active, images, proprio, device, cfg.deterministic, uses_tokens, t)
+
+    with torch.inference_mode():
+        return run_actor_rollouts(actor, f"{pvr.name}/{env_cfg.task}", env_cfg, cfg, seed, progress=progress,
+                                  timings=timings, keep_frames=keep_frames, env_factory=env_factory)  # fmt: skip
+
+
+def run_actor_rollouts(actor: Callable[[list[_Slot], dict[str, float]], np.ndarray], name: str, env_cfg: Any,
+                       cfg: Any, seed: int, progress: bool = True, timings: dict[str, float] | None = None,
+                       keep_frames: bool = True, env_factory: Callable[[Any], Any] | None = None) -> list[RolloutResult]:
+    """The lockstep loop of :func:`run_rollouts` for any policy: ``actor(active_slots, timings)`` gives their actions.
+
+    Each slot exposes ``image`` (H, W, 3 uint8), ``proprio`` (4,) and ``result`` (its rollout's ``domain`` and
+    ``rollout``), so an actor with per-rollout state (an action queue) keys it on ``(domain, rollout)``.
+    Scenes, layouts and scheduling are those of :class:`SlotScheduler`, the same for every policy.
+    """
     from afa.sim.metaworld import VisuomotorEnv
 
     t = timings if timings is not None else {}
     for k in ("reset", "env_step", "pvr", "policy", "sample"):
         t.setdefault(k, 0.0)
     jobs = [(d, i) for d in cfg.domains for i in range(cfg.n_rollouts)]
-    n_envs, size = min(cfg.n_envs, len(jobs)), env_cfg.image_size
-    uses_tokens = getattr(getattr(policy, "pooling", None), "uses_tokens", True)
+    n_envs = min(cfg.n_envs, len(jobs))
     bar = None
     if progress:
         from tqdm.auto import tqdm
 
-        bar = tqdm(total=len(jobs), desc=f"eval {pvr.name}/{env_cfg.task} seed{seed}", unit="rollout", leave=False)
-    images = np.empty((n_envs, size, size, 3), dtype=np.uint8)  # reused every step
-    proprio = np.empty((n_envs, 4), dtype=np.float32)
+        bar = tqdm(total=len(jobs), desc=f"eval {name} seed{seed}", unit="rollout", leave=False)
     envs: list[Any] = []
     try:
         for _ in range(n_envs):
@@ -215,11 +234,10 @@ def run_rollouts(policy: Any, pvr: Any, env_cfg: Any, cfg: Any, seed: int, devic
         sched = SlotScheduler(envs, jobs, seed, env_cfg.task, cfg.max_steps, keep_frames, t, bar)
         for s in sched.slots:
             sched.start(s)
-        with torch.inference_mode():
-            while active := sched.active():
-                actions = _actions(policy, pvr, active, images, proprio, device, cfg.deterministic, uses_tokens, t)
-                for k, s in enumerate(active):
-                    sched.advance(s, actions[k])
+        while active := sched.active():
+            actions = actor(active, t)
+            for k, s in enumerate(active):
+                sched.advance(s, actions[k])
     finally:
         for e in envs:
             try:
