@@ -155,6 +155,23 @@ class Expert:
         _fk(m, self.scratch, self.sim.qadr[:5], q)
         return grasp_point(m, self.scratch)
 
+    def reference_jaw(self, bearing: float) -> np.ndarray:
+        """The jaw axis (world) of the home pose panned towards ``bearing`` (rad about +z) with the wrist roll at 0.
+
+        The pan joint turns the arm clockwise seen from above (its axis points down), so the pose is pan =
+        -bearing; the jaw axis then lies along the arm, pointing at the box.
+
+        The grasp takes the cube's face normal nearest it, so the grasp's wrist roll is the box's yaw relative
+        to its bearing, folded into [-45, 45] degrees: a function of the layout, not of the arm's start.
+        """
+        from afa.sim.so101.env import HOME_DEG, from_lerobot
+
+        m = self.sim.model
+        q = from_lerobot(m, np.asarray(HOME_DEG))[:5]
+        q[0], q[4] = -bearing, 0.0
+        self.grasp_point_at(q)
+        return self.scratch.site_xmat[m.site("gripperframe").id].reshape(3, 3)[:, 2].copy()
+
     def _target(self, box: np.ndarray, gp: np.ndarray) -> np.ndarray:
         can = np.asarray([*CAN_XY])
         off = gp[:2] - box[:2]  # carry: steer the box, not the grasp point, over the can
@@ -177,8 +194,7 @@ class Expert:
         gp = self.grasp_point_at(q)
         box = sim.box_pos
         if self.jaw_dir is None:
-            jaw = sim.data.site_xmat[m.site("gripperframe").id].reshape(3, 3)[:, 2]
-            self.jaw_dir = _cube_jaw_dir(sim.layout.box_yaw, jaw)
+            self.jaw_dir = _cube_jaw_dir(sim.layout.box_yaw, self.reference_jaw(sim.layout.box_angle))
         while self.phase is not Phase.DONE:
             hold = HOLD.get(self.phase.value)
             if hold is not None:

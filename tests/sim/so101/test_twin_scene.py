@@ -166,6 +166,21 @@ def test_expert_action_is_a_function_of_state_and_phase(sim):
             break
 
 
+def test_grasp_faces_the_base_so_its_wrist_roll_is_continuous_in_the_layout(sim):
+    """The face the expert grasps is within BOX_YAW_DEG of the box's bearing in every layout: the wrist roll of
+    the grasp never jumps by 90 degrees between two nearly identical scenes (a cloned policy would average)."""
+    from afa.sim.so101.expert import Expert, _cube_jaw_dir
+    from afa.sim.so101.layout import BOX_YAW_DEG
+
+    rel = []
+    for r in range(60):
+        layout = sample_layout("id", 1000, r)
+        sim.reset(layout)
+        jaw = _cube_jaw_dir(layout.box_yaw, Expert(sim).reference_jaw(layout.box_angle))
+        rel.append((np.rad2deg(np.arctan2(jaw[1], jaw[0]) - layout.box_angle) + 180) % 360 - 180)
+    assert max(np.abs(rel)) <= BOX_YAW_DEG + 1e-6 and max(np.abs(rel)) > BOX_YAW_DEG - 5  # the range is used
+
+
 def test_masks_label_robot_box_can_and_items(sim):
     sim.reset(sample_layout("ood", 0, 1))
     m = sim.masks("top")
