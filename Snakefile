@@ -23,6 +23,7 @@ include: "workflow/rules/evaluate.smk"
 include: "workflow/rules/analysis.smk"
 include: "workflow/rules/report.smk"
 include: "workflow/rules/lerobot.smk"
+include: "workflow/rules/baselines.smk"
 include: "workflow/rules/twin.smk"
 
 

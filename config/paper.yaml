@@ -55,3 +55,13 @@ analysis:
   bootstrap_reps: 2000
 report:
   bootstrap_reps: 2000
+# LeRobot's own policies beside the poolings (an addition: the paper has no such baseline). lerobot-train's own
+# defaults (100,000 steps at batch 8) and each policy's LeRobot defaults (ACT: chunk 100, ResNet-18; Diffusion
+# Policy: horizon 16, 8 action steps). Offline the ResNet-18 trains from scratch (labelled random-init); point
+# backbone_weights at torchvision's resnet18-f37072fd.pth for LeRobot's ImageNet default.
+baselines:
+  policies: [act, diffusion]
+  steps: 100000
+  batch_size: 8
+  backbone_weights: null
+  device: auto

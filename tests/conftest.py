@@ -62,22 +62,27 @@ def tiny_run(tmp_path_factory) -> tuple[Path, subprocess.CompletedProcess]:
 
 
 def _file_rank(items) -> int:
-    """When a test file runs: the SLURM runs first, then the other slow files that do not wait for the tiny
-    run, then the quick ones, and the files that wait for the tiny run last (by then it is done). xdist hands
-    the files out in this order (--no-loadscope-reorder): the longest ones start first, not last."""
+    """When a test file runs: the SLURM runs first (their cluster grid does not wait for the tiny run; they
+    ask for it at the end), then the first file that needs the tiny run (its worker makes the run while the
+    cluster works), the other slow files, the quick ones, and the other tiny-run users last. xdist hands the
+    files out in this order (--no-loadscope-reorder): the longest chains start first, not last."""
     marks = {m.name for item in items for m in item.iter_markers()}
     if "slurm" in marks:
         return 0
     if any("tiny_run" in item.fixturenames for item in items):
-        return 3
-    return 1 if marks & {"slow", "e2e"} else 2
+        return 4
+    return 2 if marks & {"slow", "e2e"} else 3
 
 
 def pytest_collection_modifyitems(config, items):
     by_file: dict[str, list] = {}
     for item in items:
         by_file.setdefault(item.nodeid.split("::")[0], []).append(item)
-    ranked = sorted(by_file.values(), key=_file_rank)  # stable: collection order within a rank
+    ranks = {f: _file_rank(group) for f, group in by_file.items()}
+    first_user = next((f for f, r in ranks.items() if r == 4), None)
+    if first_user is not None:
+        ranks[first_user] = 1  # starts the tiny run at once, beside the SLURM file
+    ranked = [by_file[f] for f in sorted(by_file, key=lambda f: ranks[f])]  # stable within a rank
     items[:] = [item for group in ranked for item in group]
 
 

@@ -3,7 +3,8 @@
 - Floor 0, foundations: ``afa.core`` (configs, statistics, utilities, code hashes) and ``afa.io`` (the files
   the stages pass between them). They import nothing else of ``afa``.
 - Floor 1, worlds and models: ``afa.sim`` (simulated worlds, demonstrations), ``afa.pvr`` (the PVR zoo and the
-  feature cache), ``afa.policy`` (poolings, the policy, training). They import floor 0 and not each other.
+  feature cache), ``afa.policy`` (poolings, the policy, training), ``afa.baselines`` (LeRobot's ACT and Diffusion
+  Policy). They import floor 0 and not each other.
 - Floor 2, the study's later stages: ``afa.evaluation``, ``afa.analysis``, ``afa.report``, ``afa.robots``. They
   import floors 0 and 1 and not each other: they meet through ``afa.io`` artifacts.
 - Across families, only a family's public face is imported: a package (its ``__init__``), never one of its
@@ -24,6 +25,7 @@ FLOORS = {
     "afa.sim": 1,
     "afa.pvr": 1,
     "afa.policy": 1,
+    "afa.baselines": 1,
     "afa.evaluation": 2,
     "afa.analysis": 2,
     "afa.report": 2,

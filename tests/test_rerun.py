@@ -121,8 +121,10 @@ def test_editing_evaluate_reruns_evaluation_and_its_downstream_only(repo):
     )
     try:
         counts = repo.planned()
-        # 2 PVRs x 4 poolings x 2 seeds, then the success table/figure and the correlations that read it
-        assert counts == {"evaluate": 16, "report": 1, "analysis_report": 1, "all": 1, "total": 19}
+        # 2 PVRs x 4 poolings x 2 seeds, the LeRobot baseline's 2 seeds (its evaluation shares the failure check
+        # and the frames strip of evaluate.py), then the success table/figure and the correlations that read it
+        assert counts == {"evaluate": 16, "baseline_evaluate": 2, "report": 1, "analysis_report": 1, "all": 1,
+                          "total": 21}
     finally:
         _restore(repo, "afa/evaluation/evaluate.py", text)
 
@@ -159,9 +161,10 @@ def test_editing_shared_training_code_reruns_every_policy(repo):
 
 def test_adding_a_seed_trains_and_evaluates_that_seed_only(repo):
     counts = repo.planned("--config", "seeds=[0, 1, 2]")
-    # the new seed of 2 PVRs x 4 poolings; its metrics for global and afa; the reports
+    # the new seed of 2 PVRs x 4 poolings and of the LeRobot baseline; its metrics for global and afa; the reports
     assert counts["train"] == 8 and counts["evaluate"] == 8 and counts["attention_metrics"] == 4
-    assert counts["total"] == 8 + 8 + 4 + 3
+    assert counts["baseline_train"] == 1 and counts["baseline_evaluate"] == 1
+    assert counts["total"] == 8 + 8 + 4 + 2 + 3
 
 
 def test_settings_that_change_no_output_rerun_nothing(repo):

@@ -30,7 +30,7 @@ TINY = ROOT / "tests" / "config" / "tiny.yaml"
 SNAKEMAKE = [sys.executable, "-m", "snakemake", "--snakefile", str(ROOT / "Snakefile")]
 TASK = "button-press-wall-v3"
 # The smallest sub-grid of the tiny config with every rule kind (attention metrics need global and afa):
-# 20 jobs instead of 57; each of its jobs is one of the tiny run's, with the same wildcards and params.
+# 22 jobs instead of 61; each of its jobs is one of the tiny run's, with the same wildcards and params.
 SMALL = {"pvrs": ["random_vit_t16"], "poolings": ["global", "afa"], "seeds": [0]}
 
 pytestmark = [
@@ -175,8 +175,12 @@ def _same_outputs(a: Path, b: Path, report: Path) -> None:
         report / "reports/table_success.csv"
     ).read_bytes()
     rollouts = sorted(p.relative_to(a) for p in (a / "results/eval").rglob("rollouts.csv"))
-    assert len(rollouts) == 1 * 2 * 1  # PVRs x poolings x seeds of SMALL
+    assert len(rollouts) == 1 * 2 * 1 + 1  # PVRs x poolings x seeds of SMALL, and the LeRobot baseline's seed
     for rel in rollouts:
+        assert (a / rel).read_bytes() == (b / rel).read_bytes(), rel
+    baselines = sorted(p.relative_to(a) for p in (a / "results/baselines").rglob("model.safetensors"))
+    assert len(baselines) == 1
+    for rel in baselines:  # LeRobot's trainer, seeded, on one CPU thread: the same weights on the cluster
         assert (a / rel).read_bytes() == (b / rel).read_bytes(), rel
     policies = sorted(p.relative_to(a) for p in (a / "results/policies").rglob("policy.pt"))
     assert len(policies) == 1 * 2 * 1
@@ -190,10 +194,11 @@ def _same_outputs(a: Path, b: Path, report: Path) -> None:
         assert (a / curve).read_bytes() == (b / curve).read_bytes(), curve
 
 
-def test_tiny_run_through_the_slurm_profile_equals_the_local_run(cluster, local_run, small_config, tmp_path):
+def test_tiny_run_through_the_slurm_profile_equals_the_local_run(cluster, small_config, tmp_path, request):
     """Every rule kind of the tiny DAG through the profile, the preflight first; one training job is
     scancelled while it runs and the profile's retry reruns it; the outputs equal the local run's, and the
-    grouping gives the expected number of SLURM jobs."""
+    grouping gives the expected number of SLURM jobs. The local run is asked for only at the end: another
+    worker makes it meanwhile (tests/conftest.py ranks its users right after this file)."""
     expected, counts = expected_slurm_jobs(tmp_path / "dry", small_config)
     res = subprocess.run([*SNAKEMAKE, "-n", "--forceall", "--configfile", str(TINY), "--config", _node_caps(),
                           "--directory", str(tmp_path / "dry")], capture_output=True, text=True, env=_env(), timeout=300)  # fmt: skip
@@ -227,6 +232,7 @@ def test_tiny_run_through_the_slurm_profile_equals_the_local_run(cluster, local_
     first_demos = re.search(r"slurm_logs/rule_demos(_val)?/", text)
     assert preflight_done and first_demos and preflight_done.start() < first_demos.start(), text[-6000:]
     assert "6 of 6 checks passed" in (tmp_path / "run/results/preflight.txt").read_text()
+    local_run = request.getfixturevalue("local_run")
     _same_outputs(
         tmp_path / "run", local_run, _local_small_report(local_run, small_config, tmp_path / "report")
     )

@@ -88,8 +88,8 @@ def evaluate_baseline(policy_dir: str | Path, env_cfg: Any, cfg: Any, out_csv: s
     Writes ``rollouts.csv`` in the poolings' format (``pvr`` = ``lerobot``, ``pooling`` = the baseline's name,
     ``random_init`` = 1 when its backbone was trained from scratch) and a frames strip.
     """
+    from afa.baselines import BASELINE_PVR, baseline_label, load_baseline
     from afa.evaluation.evaluate import _check_failures, _write_frames_png
-    from afa.policy import BASELINE_PVR, baseline_label, load_baseline
 
     policy_dir = Path(policy_dir)
     policy, pre, post, meta = load_baseline(policy_dir, device)

@@ -3,28 +3,13 @@
 ``train`` rule) and its seed strategies (``afa.policy.seeds``).
 
 Other stage families import what they need from this package (the model, its loader, its attention maps);
-training is a stage of its own and is not re-exported. LeRobot's own policies (ACT, Diffusion Policy) are
-the baselines of ``afa.policy.lerobot_baselines``.
+training is a stage of its own and is not re-exported.
 """
 
 from afa.policy.attention import NO_ATTENTION_NOTE, as_numpy, frame_attention, upsample_attention
-from afa.policy.lerobot_baselines import (
-    BASELINE_PVR,
-    BASELINES,
-    baseline_label,
-    is_baseline,
-    load_baseline,
-    train_baseline,
-)
 from afa.policy.model import Policy, check_features_match, load_policy, save_policy, truncated_normal
 
 __all__ = [
-    "BASELINES",
-    "BASELINE_PVR",
-    "baseline_label",
-    "is_baseline",
-    "load_baseline",
-    "train_baseline",
     "NO_ATTENTION_NOTE",
     "Policy",
     "as_numpy",

@@ -38,6 +38,10 @@ FLAG_NOTE = (f"{FLAG_MARK}: the interval is degenerate (every resample gave the 
 
 def pvr_label(name: str) -> str:
     """The registry's display label of a PVR (e.g. "DINOv2 ViT-B/14"); the name if it is not registered."""
+    from afa.baselines import BASELINE_PVR
+
+    if name == BASELINE_PVR:
+        return "LeRobot policy (own ResNet-18)"
     try:
         from afa.pvr import get_spec
 
@@ -47,18 +51,21 @@ def pvr_label(name: str) -> str:
 
 
 def pooling_label(name: str) -> str:
-    """A pooling's display label, owned by the pooling (the paper's: "PVR", "PVR+AFA")."""
+    """A pooling's display label, owned by the pooling (the paper's: "PVR", "PVR+AFA"), or a LeRobot baseline's."""
+    from afa.baselines import baseline_label, is_baseline
     from afa.policy.pooling import get_pooling
 
-    return get_pooling(name).label
+    return baseline_label(name) if is_baseline(name) else get_pooling(name).label
 
 
 def pooling_order(values: Sequence[str]) -> list[str]:
-    """The poolings present, in the paper's order (each pooling's ``paper_order``)."""
+    """The poolings present, in the paper's order (each pooling's ``paper_order``), the LeRobot baselines last."""
+    from afa.baselines import is_baseline
     from afa.policy.pooling import get_pooling
 
     seen = list(dict.fromkeys(values))
-    return sorted(seen, key=lambda p: (get_pooling(p).paper_order, seen.index(p)))
+    return sorted(seen, key=lambda p: (is_baseline(p), 0 if is_baseline(p) else get_pooling(p).paper_order,
+                                       seen.index(p)))  # fmt: skip
 
 
 def agg_domains(present: Sequence[str]) -> dict[str, tuple[str, ...]]:

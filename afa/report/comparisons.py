@@ -43,16 +43,25 @@ MEAN_PVRS = "mean_pretrained"
 def paired_rows(mats: dict[tuple[str, str], np.ndarray], pvrs: Sequence[str], real: Sequence[str],
                 labels: dict[str, str], random_init: dict[str, Any], domain: str, reps: int,
                 seed: int) -> list[dict[str, Any]]:  # fmt: skip
-    """Paired rows of one domain, per comparison: one per PVR with both poolings, then their mean over real PVRs."""
+    """Paired rows of one domain, per comparison: one per PVR with both poolings, then their mean over real PVRs.
+
+    A LeRobot baseline (rows of ``pvr`` ``lerobot``) is paired with each PVR's AFA policy of the same (task, seed):
+    they met the same layouts and scenes too.
+    """
+    from afa.baselines import BASELINE_PVR
+
     out = []
-    for treated, baseline in COMPARISONS:
-        both = [p for p in pvrs if (p, treated) in mats and (p, baseline) in mats]
+    lerobot = {q: m for (p, q), m in mats.items() if p == BASELINE_PVR}
+    for treated, baseline in _comparisons(lerobot):
+        ref = {p: lerobot[baseline] if baseline in lerobot else mats[(p, baseline)] for p in pvrs
+               if p != BASELINE_PVR and (baseline in lerobot or (p, baseline) in mats)}  # fmt: skip
+        both = [p for p in pvrs if p in ref and (p, treated) in mats and ref[p].shape == mats[(p, treated)].shape]
         groups = [(p, [p]) for p in both]
         if len([p for p in both if p in real]) > 1:
             groups.append((MEAN_PVRS, [p for p in both if p in real]))
         for name, members in groups:
             key = ("paired", seed, name, domain) if baseline == "global" else ("paired", seed, name, domain, baseline)
-            r = stats.paired_bootstrap([mats[(p, treated)] for p in members], [mats[(p, baseline)] for p in members],
+            r = stats.paired_bootstrap([mats[(p, treated)] for p in members], [ref[p] for p in members],
                                        reps=reps, seed=stable_hash(*key), stat=stats.mean_score)  # fmt: skip
             m0 = mats[(members[0], treated)]
             out.append(dict(pvr=name, label=labels.get(name, "Mean over pre-trained PVRs"),
@@ -63,6 +72,11 @@ def paired_rows(mats: dict[tuple[str, str], np.ndarray], pvrs: Sequence[str], re
                             flag=stats.interval_flag(m0.shape[0], r["ci_low"], r["ci_high"]), n_pvrs=len(members),
                             n_runs=m0.shape[0], n_tasks=m0.shape[1]))  # fmt: skip
     return out
+
+
+def _comparisons(baselines: Any) -> list[tuple[str, str]]:
+    """:data:`COMPARISONS`, then AFA against each LeRobot baseline present."""
+    return [*COMPARISONS, *(("afa", b) for b in baselines)]
 
 
 def average_rows(mats: dict[tuple[str, str], np.ndarray], poolings: Sequence[str], real: Sequence[str],
@@ -103,7 +117,8 @@ def paired_markdown(paired: Any) -> str:
     domains = list(dict.fromkeys(paired["domain"]))
     head = ["PVR", *[DOMAIN_LABELS.get(d, d) for d in domains]]
     out = []
-    for treated, baseline in COMPARISONS:
+    present = [b for b in dict.fromkeys(paired["baseline"]) if (("afa", b) not in COMPARISONS)]
+    for treated, baseline in _comparisons(present):
         sub = paired[(paired["treated"] == treated) & (paired["baseline"] == baseline)]
         if sub.empty:
             continue
@@ -111,7 +126,7 @@ def paired_markdown(paired: Any) -> str:
         out.append(
             f"\n## {t} minus {b} (points): MEAN of the paired differences over seeds x tasks "
             "[95% CI over training seeds, resampled within tasks, the same draw for both]\n\n"
-            f"Paired per run: {t} and {b} of the same PVR, task and seed met the same layouts and scenes at the "
+            f"Paired per run: {t} and {b} of the same task and seed (and PVR) met the same layouts and scenes at the "
             "same rollout index. Statistic: the mean (the mean of paired differences equals the difference of "
             "mean success), not the IQM of the success tables.\n\n"
             + md_table(head, _by_pvr(sub, domains, "diff", "ci_low", "ci_high", True))

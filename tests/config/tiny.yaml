@@ -16,3 +16,7 @@ evaluate: {domains: [id, lighting, texture, distractors], n_rollouts: 1, max_ste
            device: cpu}
 analysis: {mask_source: simulator, frames_per_domain: 1, bootstrap_reps: 100}
 report: {bootstrap_reps: 100}
+# LeRobot's ACT for 2 steps, small: the baseline's train and evaluate rules end to end (not a result)
+baselines: {policies: [act], steps: 2, batch_size: 4, device: cpu,
+            act: {chunk_size: 10, n_action_steps: 10, dim_model: 64, dim_feedforward: 128, n_heads: 2,
+                  n_encoder_layers: 1, n_vae_encoder_layers: 1}}

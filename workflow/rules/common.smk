@@ -42,6 +42,7 @@ POOLINGS = config["poolings"]
 SEEDS = config["seeds"]
 DOMAINS = config["evaluate"]["domains"]
 N_VAL_EPISODES = config["demos"]["n_val_episodes"]
+BASELINE_NAMES = config["baselines"]["policies"]
 
 
 def _pooling_facts():
@@ -146,6 +147,18 @@ eval_params = {
 train_params = {k: v for k, v in config["train"].items() if k not in NO_RERUN["train"]}
 
 
+def baseline_train_params(wildcards):
+    """lerobot-train's settings of one baseline: steps, batch size, backbone file, its own policy keys."""
+    b = config["baselines"]
+    return dict(
+        steps=b["steps"],
+        batch_size=b["batch_size"],
+        backbone_weights=b["backbone_weights"],
+        device=b["device"],
+        policy_args=dict(b.get(wildcards.baseline) or {}),
+    )
+
+
 # -- weights (resources/weights/manifest.yaml, read by the same torch-free parser as the loaders) ----------
 WEIGHT_MANIFEST = load_manifest(
     workflow.source_path("../../resources/weights/manifest.yaml")
@@ -192,10 +205,16 @@ def seed_paths(pattern):
 
 
 def all_rollouts():
+    """Every policy's rollouts: each (PVR, pooling) and each LeRobot baseline, per task and seed."""
     return expand(
         "results/eval/{pvr}/{pooling}/{task}/seed{seed}/rollouts.csv",
         pvr=PVRS,
         pooling=POOLINGS,
+        task=TASKS,
+        seed=SEEDS,
+    ) + expand(
+        "results/eval/lerobot/{baseline}/{task}/seed{seed}/rollouts.csv",
+        baseline=BASELINE_NAMES,
         task=TASKS,
         seed=SEEDS,
     )

@@ -235,6 +235,22 @@ properties:
       tolerance: {description: "Offline evaluation: a step is within tolerance when every action dimension is within this many normalised units (the training range is [-1, 1]) of the recorded action.", type: number, exclusiveMinimum: 0, default: 0.1}
       bootstrap_reps: {description: Stratified-bootstrap resamples of the offline table's intervals., type: integer, minimum: 100, default: 2000}
       attention_frames: {description: Frames per held-out split in fig_attention_real.pdf., type: integer, minimum: 1, default: 4}
+  baselines:
+    description: >-
+      LeRobot's own policies as baselines (README "LeRobot baselines"): trained by lerobot-train on the exported
+      dataset of each task (results/lerobot/{task}) per configured seed, evaluated on the poolings' scenes, and
+      reported as rows beside them. Empty `policies` runs none.
+    type: object
+    additionalProperties: false
+    default: {}
+    properties:
+      policies: {description: "Baselines to run: act (ACT), diffusion (Diffusion Policy).", type: array, uniqueItems: true, items: {type: string, enum: [act, diffusion]}, default: []}
+      steps: {description: lerobot-train optimisation steps per (baseline, task, seed)., type: integer, minimum: 1, default: 20000}
+      batch_size: {description: lerobot-train batch size., type: integer, minimum: 1, default: 8}
+      backbone_weights: {description: "torchvision's ResNet-18 ImageNet file (resnet18-f37072fd.pth) for the policies' backbone; null trains it from scratch (offline; labelled random-init in every table).", type: [string, "null"], default: null}
+      device: {description: "Training and evaluation device of the baselines: cpu, cuda, cuda:N or auto.", type: string, default: auto}
+      act: {description: "ACT's config keys passed to lerobot-train as --policy.<key>=<value> (e.g. chunk_size, n_action_steps, dim_model).", type: object, default: {}}
+      diffusion: {description: "Diffusion Policy's config keys passed as --policy.<key>=<value> (e.g. horizon, n_action_steps, num_inference_steps).", type: object, default: {}}
   twin:
     description: >-
       The simulated SO-101 twin of the paper's real-world study (README "SO-101 twin"; target `twin`): expert
