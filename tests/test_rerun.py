@@ -63,7 +63,10 @@ class Repo:
         for line in res.stdout.splitlines()[1:]:
             path = self.run_dir / line.split("\t")[0]
             path.parent.mkdir(parents=True, exist_ok=True)
-            path.touch()
+            if path.suffix:
+                path.touch()
+            else:  # a directory() output (a LeRobot dataset or checkpoint folder): every file output has a suffix
+                path.mkdir(exist_ok=True)
         res = self.snakemake("--touch", "--forceall", "--cores", "1", *TINY, *config)
         assert res.returncode == 0, res.stderr[-3000:]
 

@@ -29,7 +29,7 @@ from pathlib import Path
 from typing import Any
 
 __all__ = ["BASELINES", "BASELINE_PVR", "META_FILE", "RESNET18_FILE", "baseline_label", "is_baseline",
-           "train_command", "train_baseline", "load_baseline"]
+           "check_policy_args", "train_command", "train_baseline", "load_baseline"]
 
 log = logging.getLogger(__name__)
 
@@ -69,6 +69,19 @@ def _arg(value: Any) -> str:
     if isinstance(value, (list, tuple)):
         return "[" + ",".join(_arg(v) for v in value) + "]"
     return str(value)
+
+
+def check_policy_args(name: str, policy_args: dict[str, Any] | None) -> None:
+    """Refuse keys that LeRobot's config class of the baseline does not have (before any training)."""
+    import dataclasses
+
+    from lerobot.policies.factory import make_policy_config
+
+    fields = {f.name for f in dataclasses.fields(type(make_policy_config(_check_name(name))))}
+    unknown = sorted(set(policy_args or {}) - fields)
+    if unknown:
+        raise ValueError(f"baselines.{name} has keys that LeRobot's {name} config does not: {unknown}. "
+                         f"Its keys: {', '.join(sorted(fields))}")  # fmt: skip
 
 
 def train_command(dataset_root: str | os.PathLike, name: str, out_dir: str | os.PathLike, *, steps: int,
@@ -115,6 +128,7 @@ def train_baseline(dataset_root: str | os.PathLike, name: str, out_dir: str | os
         RuntimeError: LeRobot's trainer failed (its last output lines are in the message and the log).
     """
     root = Path(dataset_root)
+    check_policy_args(name, policy_args)
     if not (root / "meta" / "info.json").is_file():
         raise FileNotFoundError(f"{root} is not a LeRobot dataset (no meta/info.json); make it with "
                                 f"`snakemake --cores 1 {root}` (the lerobot_export rule)")  # fmt: skip

@@ -24,6 +24,8 @@ PACKAGE = "afa"
 POOLING_PACKAGE = "afa.policy.pooling"
 # Modules of afa.policy.pooling shared by every pooling (registry, base class); the others are one pooling each.
 POOLING_SHARED = frozenset({"afa.policy.pooling", "afa.policy.pooling.base"})
+#: ``pooling_module`` of jobs that build no pooling (the LeRobot baselines): no one-pooling module counts.
+NO_POOLING = ""
 
 
 def package_dir() -> Path:
@@ -138,7 +140,8 @@ def code_hash(script: str | Path, pooling_module: str | None = None, root: Path 
 
     Args:
         script: the workflow script the rule runs.
-        pooling_module: for jobs of one pooling, the module that defines it (e.g. ``afa.policy.pooling.afa``).
+        pooling_module: for jobs of one pooling, the module that defines it (e.g. ``afa.policy.pooling.afa``);
+            ``NO_POOLING`` for jobs that build none.
         root: the ``afa`` package folder (default: the one this interpreter imports).
     Returns:
         16 hex digits; equal whenever the code differs only in comments, formatting or docstrings.

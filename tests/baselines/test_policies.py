@@ -31,6 +31,9 @@ def test_train_command_is_lerobots_trainer_offline(tmp_path):
 def test_unknown_baseline_and_missing_inputs_say_what_to_do(tmp_path):
     with pytest.raises(ValueError, match="unknown LeRobot baseline 'pi0'.*act"):
         train_command(tmp_path, "pi0", tmp_path, steps=1, batch_size=1, seed=0)
+    with pytest.raises(ValueError, match=r"baselines.act has keys .* \['chunk'\].*chunk_size"):
+        train_baseline(tmp_path, "act", tmp_path / "out", steps=1, batch_size=1, seed=0, task="t",
+                       policy_args={"chunk": 10})  # fmt: skip
     with pytest.raises(FileNotFoundError, match="not a LeRobot dataset.*lerobot_export"):
         train_baseline(tmp_path / "nothing", "act", tmp_path / "out", steps=1, batch_size=1, seed=0, task="t")
     with pytest.raises(FileNotFoundError, match="resnet18-f37072fd.pth.*null"):

@@ -38,8 +38,9 @@ def test_every_key_has_default_and_description(schema):
     for key, sub in keys:
         assert "default" in sub, f"{key} has no default"
         assert sub.get("description"), f"{key} has no description"
-        if sub.get("type") == "object" and not key.startswith("pooling_params"):
-            # a pooling's entry holds its constructor's arguments: checked against the constructor instead
+        if sub.get("type") == "object" and not key.startswith(("pooling_params", "baselines.act", "baselines.diffusion")):
+            # a pooling's entry holds its constructor's arguments: checked against the constructor instead; a
+            # baseline's, LeRobot's policy config fields: checked against that config class (afa.baselines)
             assert sub.get("additionalProperties") is False, f"{key} accepts unknown keys"
 
 

@@ -25,7 +25,7 @@ rule baseline_train:
         slurm_partition=GPU_PARTITION,
         slurm_account=slurm_account(),
     params:
-        code=code_hash("baseline_train.py"),
+        code=baseline_code_hash("baseline_train.py"),
         train=baseline_train_params,
     script:
         "../scripts/baseline_train.py"
@@ -55,7 +55,7 @@ rule baseline_evaluate:
         slurm_partition=GPU_PARTITION,
         slurm_account=slurm_account(),
     params:
-        code=code_hash("baseline_evaluate.py"),
+        code=baseline_code_hash("baseline_evaluate.py"),
         env=env_params,
         evaluate=eval_params,
         device=config["baselines"]["device"],

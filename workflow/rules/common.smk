@@ -5,7 +5,7 @@ import re
 import sys
 import warnings
 
-from afa.core.codehash import code_hash as _code_hash
+from afa.core.codehash import NO_POOLING, code_hash as _code_hash
 from afa.core.config import ConfigError, build_configs, validate_config
 from afa.io.manifest import load_manifest
 from afa.io.manifest import weight_file as manifest_weight_file
@@ -86,6 +86,11 @@ def code_hash(script):
 
 
 _POOLING_HASHES = {}
+
+
+def baseline_code_hash(script):
+    """Hash of a LeRobot baseline's job: its code without any one pooling's (it builds none)."""
+    return _code_hash(_script(script), pooling_module=NO_POOLING)
 
 
 def pooling_code_hash(script):
