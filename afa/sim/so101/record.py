@@ -22,6 +22,7 @@ from typing import Any
 
 import numpy as np
 
+from afa.core.utils import stable_hash
 from afa.io import atomic_path
 from afa.sim.so101.assets import JOINTS
 
@@ -36,8 +37,15 @@ SETTLE_STEPS = 3
 _COARSE = np.array([0, 1, 2, 2, 0], np.uint8)  # fine labels -> the demos' (box and can are the object)
 
 
-def run_expert(sim: Any, layout: Any, max_steps: int, on_step: Any = None) -> tuple[float, int]:
-    """One expert episode from ``layout``: (score, steps). ``on_step(sim, action)`` runs before each step."""
+def run_expert(sim: Any, layout: Any, max_steps: int, on_step: Any = None, noise_deg: float = 0.0,
+               rng: np.random.Generator | None = None) -> tuple[float, int]:
+    """One expert episode from ``layout``: (score, steps). ``on_step(sim, action)`` runs before each step.
+
+    ``noise_deg`` > 0: the arm executes the expert's targets plus Gaussian noise of that standard deviation
+    (degrees, the five arm joints; drawn from ``rng``), while ``on_step`` receives the clean targets. The
+    recorded labels are then the expert's corrections from states off its own path (DART, Laskey et al.
+    2017): the expert is a function of the state, so it labels any state a policy drifts into.
+    """
     from afa.sim.so101.expert import Expert
 
     sim.reset(layout)
@@ -47,6 +55,8 @@ def run_expert(sim: Any, layout: Any, max_steps: int, on_step: Any = None) -> tu
         action = expert.act()
         if on_step is not None:
             on_step(sim, action)
+        if noise_deg > 0 and not expert.done:
+            action = action + np.concatenate([rng.normal(0.0, noise_deg, 5), [0.0]])
         sim.step(action)
         settle += expert.done
         if settle >= SETTLE_STEPS:
@@ -54,7 +64,8 @@ def run_expert(sim: Any, layout: Any, max_steps: int, on_step: Any = None) -> tu
     return sim.score(), sim.t
 
 
-def expert_success(n: int = 100, domain: str = "id", seed: int = 0, max_steps: int = 80) -> dict[str, Any]:
+def expert_success(n: int = 100, domain: str = "id", seed: int = 0, max_steps: int = 80,
+                   noise_deg: float = 0.0) -> dict[str, Any]:
     """The expert's score on ``n`` random layouts (no rendering): mean, successes, steps per episode."""
     from afa.sim.so101.env import TwinSim
     from afa.sim.so101.layout import sample_layout
@@ -63,7 +74,8 @@ def expert_success(n: int = 100, domain: str = "id", seed: int = 0, max_steps: i
     scores, steps = [], []
     t0 = time.perf_counter()
     for r in range(n):
-        s, k = run_expert(sim, sample_layout(domain, seed, r), max_steps)
+        rng = np.random.default_rng(stable_hash("twin-demo-noise", seed, r))
+        s, k = run_expert(sim, sample_layout(domain, seed, r), max_steps, noise_deg=noise_deg, rng=rng)
         scores.append(s)
         steps.append(k)
     return {"n": n, "domain": domain, "seed": seed, "success_rate": float(np.mean(np.asarray(scores) == 1.0)),
@@ -101,8 +113,12 @@ def _write_masks(path: Path, fine: list[np.ndarray], ep_index: list[int], frame_
 
 def record_demos(root: str | os.PathLike, n_episodes: int = 60, height: int = 224, width: int = 224,
                  max_steps: int = 80, max_tries: int | None = None, cameras: tuple[str, ...] = ("top", "wrist"),
-                 repo_id: str = "local/so101_twin", crf: int = 30, preset: int = 8) -> dict[str, Any]:
+                 repo_id: str = "local/so101_twin", crf: int = 30, preset: int = 8,
+                 noise_deg: float = 0.0) -> dict[str, Any]:
     """Record ``n_episodes`` successful expert episodes into a LeRobot dataset at ``root`` (replaced atomically).
+
+    ``noise_deg``: executed-action noise of :func:`run_expert` (the dataset's ``action`` is the clean target;
+    ``observation.state`` the perturbed arm's), seeded per layout.
 
     Returns stats: episodes, frames, tries, layout rollouts kept, seconds.
     """
@@ -132,7 +148,8 @@ def record_demos(root: str | os.PathLike, n_episodes: int = 60, height: int = 22
             imgs = {c: s.render(c) for c in cameras}
             frames.append((imgs, s.joints.astype(np.float32), np.asarray(action, np.float32), s.masks("top")))
 
-        score, _ = run_expert(sim, sample_layout("id", DEMO_SEED, tries), max_steps, grab)
+        rng = np.random.default_rng(stable_hash("twin-demo-noise", DEMO_SEED, tries))
+        score, _ = run_expert(sim, sample_layout("id", DEMO_SEED, tries), max_steps, grab, noise_deg, rng)
         tries += 1
         if score < 1.0:
             ds.clear_episode_buffer()
@@ -148,7 +165,7 @@ def record_demos(root: str | os.PathLike, n_episodes: int = 60, height: int = 22
     ds.finalize()
     sim.close()
     _write_masks(tmp / "afa_masks.h5", fine, ep_index, frame_index)
-    stats = {"episodes": len(kept), "frames": len(fine), "tries": tries, "layout_rollouts": kept,
+    stats = {"episodes": len(kept), "frames": len(fine), "tries": tries, "noise_deg": noise_deg, "layout_rollouts": kept,
              "seconds": round(time.perf_counter() - t0, 1)}
     with atomic_path(tmp / "afa_twin.json") as p:
         Path(p).write_text(json.dumps(stats, indent=1))
@@ -164,5 +181,6 @@ if __name__ == "__main__":
     p.add_argument("--n", type=int, default=100)
     p.add_argument("--domain", default="id")
     p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--noise-deg", type=float, default=0.0, help="executed-action noise (degrees), as in recording")
     a = p.parse_args()
-    print(json.dumps(expert_success(a.n, a.domain, a.seed)))
+    print(json.dumps(expert_success(a.n, a.domain, a.seed, noise_deg=a.noise_deg)))

@@ -181,6 +181,35 @@ def test_grasp_faces_the_base_so_its_wrist_roll_is_continuous_in_the_layout(sim)
     assert max(np.abs(rel)) <= BOX_YAW_DEG + 1e-6 and max(np.abs(rel)) > BOX_YAW_DEG - 5  # the range is used
 
 
+def test_expert_labels_stay_clean_when_its_executed_actions_are_perturbed(sim):
+    """DART recording: the arm runs target + noise (seeded), the callback sees the expert's clean target."""
+    from afa.sim.so101 import run_expert
+
+    def episode(noise):
+        seen, ran = [], []
+        orig = sim.step
+
+        def step(a):
+            ran.append(np.asarray(a).copy())
+            orig(a)
+
+        sim.step = step
+        try:
+            run_expert(sim, sample_layout("id", 0, 1), 8, lambda s, a: seen.append(a.copy()), noise,
+                       np.random.default_rng(7))  # fmt: skip
+        finally:
+            del sim.step
+        return np.array(seen), np.array(ran)
+
+    seen0, ran0 = episode(0.0)
+    seen, ran = episode(2.0)
+    assert np.array_equal(ran0, seen0)  # no noise: what runs is the label
+    d = ran - seen
+    assert 0.5 < d[:, :5].std() < 4.0 and np.all(d[:, 5] == 0)  # arm joints perturbed, gripper not
+    assert not np.allclose(seen[3:], seen0[3:])  # labels answer the perturbed states
+    assert np.array_equal(episode(2.0)[1], ran)  # seeded
+
+
 def test_masks_label_robot_box_can_and_items(sim):
     sim.reset(sample_layout("ood", 0, 1))
     m = sim.masks("top")
