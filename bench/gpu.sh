@@ -45,12 +45,13 @@ EOF
 
 step() { echo; echo "== $1 ($(date +%T))"; }
 
-# the run's config: the tiny config on $DEV
+# the run's config: the tiny config on $DEV, without its LeRobot baseline (the study's stages are timed here)
 cat >"$OUT/cuda.yaml" <<EOF
 features: {batch_size: 16, device: $DEV}
 train: {steps: 20, batch_size: 32, lr: 0.001, warmup_steps: 5, hidden: [32, 32, 32], multi_seed: true, device: $DEV}
 evaluate: {domains: [id, lighting, texture], n_rollouts: 1, max_steps: 6, n_envs: 1, max_failed_fraction: 0.0,
            device: $DEV}
+baselines: {policies: []}
 EOF
 # on the CPU: one PVR, two poolings, one seed, one demo, to the success table only (demos, features, training,
 # evaluation, report: 7 jobs); the test suite runs every rule of the tiny config (tests/conftest.py tiny_run)
