@@ -107,8 +107,8 @@ def test_tiny_end_to_end_run(tiny_run):
     md = (tmp_path / "reports" / "table_success.md").read_text()
     success_md = md.split("\n## ")[0]  # the success table; the paired and average tables follow it
     assert (
-        success_md.count("(random init)") == 4 and "EfficientNet-Lite0 (random init)" not in md
-    )  # ... and labelled
+        success_md.count("(random init)") == 4 + 1 and "EfficientNet-Lite0 (random init)" not in md
+    )  # ... and labelled (the ViT's 4 poolings, and LeRobot's ACT with its backbone trained from scratch)
     # every evaluated family gets a column, All OOD pools them; the paired difference is there per PVR
     assert {"distractors", "all_ood"} <= set(table["domain"])
     assert "| Distractors |" in success_md and "| All OOD |" in success_md

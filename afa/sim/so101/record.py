@@ -111,6 +111,18 @@ def _write_masks(path: Path, fine: list[np.ndarray], ep_index: list[int], frame_
         f.attrs["image_key"] = CAMERA_KEYS["top"]
 
 
+def _save_episode(ds: Any, frames: list[tuple], cameras: tuple[str, ...], episode: int, fine: list,
+                  ep_index: list, frame_index: list) -> None:
+    """One kept episode through LeRobot's ``add_frame`` / ``save_episode``; its masks and indices appended."""
+    for t, (imgs, state, action, mask) in enumerate(frames):
+        ds.add_frame({**{CAMERA_KEYS[c]: imgs[c] for c in cameras}, "observation.state": state,
+                      "action": action, "task": TASK})  # fmt: skip
+        fine.append(mask)
+        ep_index.append(episode)
+        frame_index.append(t)
+    ds.save_episode()
+
+
 def record_demos(root: str | os.PathLike, n_episodes: int = 60, height: int = 224, width: int = 224,
                  max_steps: int = 80, max_tries: int | None = None, cameras: tuple[str, ...] = ("top", "wrist"),
                  repo_id: str = "local/so101_twin", crf: int = 30, preset: int = 8,
@@ -154,13 +166,7 @@ def record_demos(root: str | os.PathLike, n_episodes: int = 60, height: int = 22
         if score < 1.0:
             ds.clear_episode_buffer()
             continue
-        for t, (imgs, state, action, mask) in enumerate(frames):
-            ds.add_frame({**{CAMERA_KEYS[c]: imgs[c] for c in cameras}, "observation.state": state,
-                          "action": action, "task": TASK})
-            fine.append(mask)
-            ep_index.append(len(kept))
-            frame_index.append(t)
-        ds.save_episode()
+        _save_episode(ds, frames, cameras, len(kept), fine, ep_index, frame_index)
         kept.append(tries - 1)
     ds.finalize()
     sim.close()
