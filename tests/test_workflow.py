@@ -117,7 +117,9 @@ def test_tiny_end_to_end_run(tiny_run):
     assert (tmp_path / "reports" / "table_success_averages.csv").is_file()
     metric_table = pd.read_csv(next((tmp_path / "results/analysis/metrics").rglob("*.csv")))
     assert "mass_distractors" in metric_table.columns
-    assert set(table["pooling"]) == {"global", "ss", "tl", "afa"}
+    # the study's four poolings, and LeRobot's ACT under its own pseudo-PVR
+    assert set(table["pooling"]) == {"global", "ss", "tl", "afa", "act"}
+    assert set(table.loc[table["pooling"] == "act", "pvr"]) == {"lerobot"}
     # trained on every demo, validated on the separate validation episode
     from afa.policy.model import load_policy
 
