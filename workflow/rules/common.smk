@@ -7,6 +7,7 @@ import warnings
 
 from afa.core.codehash import NO_POOLING, code_hash as _code_hash
 from afa.core.config import ConfigError, build_configs, validate_config
+from afa.core.pooling_catalog import check_pooling_params, pooling_facts
 from afa.io.manifest import load_manifest
 from afa.io.manifest import weight_file as manifest_weight_file
 
@@ -46,25 +47,27 @@ BASELINE_NAMES = config["baselines"]["policies"]
 
 
 def _pooling_facts():
-    """Each configured pooling's constructor arguments (checked against the constructor) and attention source."""
-    from afa.policy.pooling import check_params, get_pooling
+    """Each configured pooling's constructor arguments (checked against the constructor) and attention source.
+
+    Read from the pooling modules' source (afa.core.pooling_catalog): parsing the workflow imports no torch.
+    """
 
     params, sources = {}, {}
     for p in POOLINGS:
         params[p] = dict(config["pooling_params"].get(p, {}))
         try:
-            get_pooling(p)  # an unknown name lists the known ones
+            pooling_facts(p)  # an unknown name lists the known ones
         except ValueError as err:
             raise WorkflowError(
                 f"invalid configuration:\n  - config key 'poolings': {err}"
             ) from None
         try:
-            check_params(p, params[p])
+            check_pooling_params(p, params[p])
         except ValueError as err:
             raise WorkflowError(
                 f"invalid configuration:\n  - config key {err}"
             ) from None
-        sources[p] = get_pooling(p).attention_source
+        sources[p] = pooling_facts(p).attention_source
     return params, sources
 
 
@@ -95,10 +98,9 @@ def baseline_code_hash(script):
 
 def pooling_code_hash(script):
     """Per-pooling hash for jobs of one pooling: its own module plus the shared code, not other poolings'."""
-    from afa.policy.pooling import get_pooling
 
     def _hash(wildcards):
-        key = (script, get_pooling(wildcards.pooling).__module__)
+        key = (script, pooling_facts(wildcards.pooling).module)
         if (
             key not in _POOLING_HASHES
         ):  # once per (script, pooling): the code does not change mid-run

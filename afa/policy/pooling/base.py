@@ -7,6 +7,8 @@ wildcard value, the folder name and the key of the pooling's hyper-parameters in
 A pooling owns its facts: its display label, its place in the paper's order, where its attention comes from
 and its hyper-parameters (its constructor's keyword arguments). A new pooling is one new file (a subclass
 registered with ``@register_pooling``) imported in ``afa/policy/pooling/__init__.py``, plus its config entry.
+The workflow reads the same facts from the source files without importing torch (``afa.core.pooling_catalog``),
+so the decorator takes the name as a literal: ``@register_pooling("name")``.
 """
 
 from __future__ import annotations
