@@ -11,6 +11,10 @@ targets in their own units: ``set_action_norm`` stores a per-dimension centre an
 training split), the network is trained on ``normalise_action(a)`` in [-1, 1] and ``act`` returns
 ``unnormalise_action(...)``. Without it (the default) nothing changes: no extra buffer, no extra
 checkpoint key, so a sim checkpoint is the same file as before.
+
+Relative joint targets (``set_action_relative``): the network predicts each target's offset from the present
+joint state (the proprioception, in the same units and order as the actions), normalised the same way;
+``target_action`` is the training target and ``act`` returns ``proprio + unnormalise_action(...)``.
 """
 
 from __future__ import annotations
@@ -126,6 +130,7 @@ class Policy(nn.Module):
         # None buffers are left out of state_dict(): a policy without an action norm saves what it always did.
         self.register_buffer("action_center", None)
         self.register_buffer("action_scale", None)
+        self.action_relative = False
 
     @property
     def has_action_norm(self) -> bool:
@@ -158,6 +163,25 @@ class Policy(nn.Module):
             raise ValueError("Policy.set_action_range: high must be >= low in every dimension")
         half = (high - low) / 2
         self.set_action_norm((high + low) / 2, torch.where(half > 0, half, torch.ones_like(half)))
+
+    def set_action_relative(self, relative: bool = True) -> None:
+        """Predict offsets from the joint state (``proprio``) instead of the targets themselves.
+
+        Needs proprioception of the actions' dimension (the same joints, same units, same order).
+        """
+        if relative and self.proprio_dim != self.action_dim:
+            raise ValueError(
+                f"Policy.set_action_relative: relative actions need the joint state in the actions' units, "
+                f"but proprio has {self.proprio_dim} values and the actions {self.action_dim}"
+            )
+        self.action_relative = bool(relative)
+
+    def target_action(self, action: torch.Tensor, proprio: torch.Tensor) -> torch.Tensor:
+        """The network's training target for expert ``action`` taken at joint state ``proprio``: the normalised
+        action, or the normalised offset ``action - proprio`` for relative actions."""
+        if self.action_relative:
+            action = action - proprio.to(action.dtype)
+        return self.normalise_action(action)
 
     def normalise_action(self, action: torch.Tensor) -> torch.Tensor:
         """Actions in the robot's units -> the network's [-1, 1] (identity without an action norm)."""
@@ -210,14 +234,18 @@ class Policy(nn.Module):
         deterministic: bool = False,
     ) -> torch.Tensor:
         """Actions (B, action_dim): a truncated-Gaussian sample in [-1, 1]^k, or the mean if deterministic,
-        mapped to the robot's units when an action norm is set (``unnormalise_action``).
+        mapped to the robot's units when an action norm is set (``unnormalise_action``), plus ``proprio`` for
+        relative actions.
 
         ``generator`` is a CPU torch.Generator (the evaluation seeds it per rollout).
         """
         mean = self.forward(tokens, global_feat, proprio)
-        if deterministic:
-            return self.unnormalise_action(mean)
-        return self.unnormalise_action(truncated_normal(mean, self.action_std, -1.0, 1.0, generator=generator))
+        if not deterministic:
+            mean = truncated_normal(mean, self.action_std, -1.0, 1.0, generator=generator)
+        action = self.unnormalise_action(mean)
+        if self.action_relative:  # the offset from the present joint state
+            action = action + proprio.to(action.dtype).to(action.device)
+        return action
 
     def model_config(self) -> dict[str, Any]:
         """Plain dict that rebuilds this module's architecture (part of the checkpoint config)."""
@@ -226,6 +254,8 @@ class Policy(nn.Module):
         if self.action_scale is not None:
             norm = {"action_center": [float(v) for v in self.action_center.tolist()],
                     "action_scale": [float(v) for v in self.action_scale.tolist()]}
+        if self.action_relative:
+            norm["action_relative"] = True
         return {
             "pooling": self.pooling.name,
             "pooling_kwargs": self.pooling.extra_kwargs(),
@@ -288,6 +318,7 @@ def load_policy(path: str | os.PathLike, map_location: str | torch.device = "cpu
     )
     if "action_scale" in cfg:
         policy.set_action_norm(cfg["action_center"], cfg["action_scale"])
+    policy.set_action_relative(bool(cfg.get("action_relative", False)))
     policy.load_state_dict(state, strict=True)
     policy.to(map_location).eval()
     return policy, cfg

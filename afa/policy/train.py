@@ -153,9 +153,11 @@ class SeedResult:
     curve: list[dict[str, float]]
 
 
-#: How actions are mapped onto the policy's tanh range: "none" (sim actions are in [-1, 1]) or "minmax" (each
-#: dimension's training-split [min, max] onto [-1, 1]: real arms' joint targets; un-normalised in ``act``).
-ACTION_NORMS = ("none", "minmax")
+#: How actions are mapped onto the policy's tanh range: "none" (sim actions are in [-1, 1]), "minmax" (each
+#: dimension's training-split [min, max] onto [-1, 1]: real arms' joint targets; un-normalised in ``act``) or
+#: "relative" (the same on each target's offset from the present joint state, ``action - proprio``; ``act``
+#: adds the state back).
+ACTION_NORMS = ("none", "minmax", "relative")
 
 
 class _Inputs:
@@ -164,7 +166,7 @@ class _Inputs:
     def __init__(self, data: TrainData, uses_tokens: bool, device: torch.device, policy: Policy) -> None:
         self.tokens = data.tokens.to(device) if uses_tokens else None
         self.g, self.p = data.global_feat.to(device), data.proprio.to(device)
-        self.a = policy.normalise_action(data.actions.to(device))  # the training target (identity for "none")
+        self.a = policy.target_action(data.actions.to(device), self.p)  # the training target (identity for "none")
 
     def gather(self, idx: torch.Tensor) -> tuple[Any, torch.Tensor, torch.Tensor, torch.Tensor]:
         tok = self.tokens[idx].float() if self.tokens is not None else None  # float16 cache -> float32 per batch
@@ -196,6 +198,10 @@ def _init_policies(data: TrainData, pooling: str, pooling_params: dict[str, Any]
         p.set_proprio_stats(pmean, pstd)
         if action_norm == "minmax":
             p.set_action_range(data.actions[train_idx].amin(0), data.actions[train_idx].amax(0))
+        elif action_norm == "relative":
+            p.set_action_relative(True)
+            offset = data.actions[train_idx] - data.proprio[train_idx]
+            p.set_action_range(offset.amin(0), offset.amax(0))
         p.to(device).train()
     return policies
 
@@ -338,6 +344,8 @@ def _checkpoint_config(res: SeedResult, data: TrainData, val: TrainData | None, 
     }  # fmt: skip
     if action_norm != "none":
         config["action_norm"] = action_norm
+    if action_norm == "relative":  # where deployment clamps the targets (the normalisation is of offsets)
+        config["action_bounds"] = {"low": data.actions.amin(0).tolist(), "high": data.actions.amax(0).tolist()}
     if "lerobot" in data.demos_attrs:  # a dataset imported from LeRobot: what deployment needs
         config["lerobot"] = json.loads(data.demos_attrs["lerobot"])
     return config

@@ -82,8 +82,13 @@ class PolicyRunner:
         pvr = create_pvr(cfg["pvr"], weights_dir=weights_dir, device=device, pretrained=not fa.get("random_init"))
         check_features_match(cfg, pvr.name, pvr.embed_dim, pvr.grid if cfg.get("grid") else None,
                              pvr.random_init, pvr.weights_sha256)
-        low = policy.action_center - (1 + margin) * policy.action_scale
-        high = policy.action_center + (1 + margin) * policy.action_scale
+        if policy.action_relative:  # the norm is of offsets from the state: clamp to the targets' own range
+            lo, hi = (torch.tensor(cfg["action_bounds"][k], dtype=torch.float32) for k in ("low", "high"))
+            center, half = (hi + lo) / 2, (hi - lo) / 2
+        else:
+            center, half = policy.action_center, policy.action_scale
+        low = center - (1 + margin) * half
+        high = center + (1 + margin) * half
         return cls(policy, pvr, camera_name(rec["camera"]), list(rec["state_names"]), list(rec["action_names"]),
                    int(rec["fps"]), low.cpu(), high.cpu(), max_step)
 

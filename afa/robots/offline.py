@@ -73,10 +73,11 @@ def offline_errors(policy_path: str | os.PathLike, features_path: str | os.PathL
         t = None if tok is None else tok[s : s + batch_size]
         preds.append(policy(t, g[s : s + batch_size], prop[s : s + batch_size]))  # normalised mean
     pred = torch.cat(preds).double()  # (N, A) in [-1, 1]
-    if policy.has_action_norm:  # in float64: (a - c) / s
+    if policy.has_action_norm:  # in float64: (a - c) / s, with a the offset from the state for relative actions
         c, s = policy.action_center.double(), policy.action_scale.double()
-        err = pred - (act.double() - c) / s
-        raw = pred * s + c - act.double()
+        base = prop.double() if policy.action_relative else torch.zeros_like(act.double())
+        err = pred - (act.double() - base - c) / s
+        raw = pred * s + c + base - act.double()
     else:
         err = raw = pred - act.double()
     split = attrs.get("split", "")

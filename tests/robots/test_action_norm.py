@@ -98,3 +98,51 @@ def test_fit_with_minmax_learns_joint_targets_from_training_split_only():
     assert float(((raw_pred - a_train) ** 2).mean()) > 10 * mse
     with pytest.raises(ValueError, match="action_norm"):
         fit(data, "global", [0], cfg, progress=False, action_norm="zscore")
+
+
+def _state_data(seed: int = 0) -> TrainData:
+    """Joint targets that are the joint state plus a small offset that depends on the features."""
+    rng = np.random.default_rng(seed)
+    n, c = 120, 8
+    g = rng.normal(size=(n, c)).astype(np.float32)
+    state = rng.uniform(-90, 90, size=(n, 2)).astype(np.float32)  # the joints, far apart over the workspace
+    w = rng.normal(size=(c, 2)) / math.sqrt(c)
+    actions = (state + 3 * np.tanh(g @ w)).astype(np.float32)  # a few degrees from where the arm is
+    return TrainData(global_feat=torch.from_numpy(g), tokens=None, proprio=torch.from_numpy(state),
+                     actions=torch.from_numpy(actions), episode=np.repeat(np.arange(6), 20))
+
+
+def test_relative_actions_are_offsets_from_the_state_and_round_trip(tmp_path):
+    p = Policy(create_pooling("global", 8, None), proprio_dim=3, action_dim=3, hidden=(16, 16))
+    p.set_action_relative(True)
+    p.set_action_range(torch.tensor([-5.0, -2.0, 0.0]), torch.tensor([5.0, 2.0, 1.0]))
+    g, state = torch.randn(4, 8), torch.tensor([[10.0, -40.0, 3.0]]).repeat(4, 1)
+    a = state + torch.tensor([1.0, -2.0, 0.5])
+    # reference formula: target = (a - state - centre) / half-range
+    assert torch.allclose(p.target_action(a, state), torch.tensor([[0.2, -1.0, 0.0]]).repeat(4, 1))
+    det = p.act(None, g, state, deterministic=True)
+    assert torch.allclose(det, state + p(None, g, state) * p.action_scale + p.action_center)
+    save_policy(tmp_path / "policy.pt", p, {"pvr": "x"})
+    q, cfg = load_policy(tmp_path / "policy.pt")
+    assert q.action_relative and cfg["action_relative"] is True
+    assert torch.equal(q.act(None, g, state, deterministic=True), det)
+    assert "action_relative" not in _policy().model_config()  # absolute checkpoints are unchanged
+    with pytest.raises(ValueError, match="proprio has 2 values and the actions 3"):
+        _policy().set_action_relative(True)
+
+
+def test_fit_relative_normalises_the_offsets_and_acts_in_joint_targets():
+    data = _state_data()
+    cfg = TrainConfig(steps=300, batch_size=32, lr=3e-3, warmup_steps=10, hidden=(64, 64), eval_every=100)
+    [rel] = fit(data, "global", [0], cfg, stacked=False, progress=False, action_norm="relative")
+    offset = data.actions - data.proprio
+    assert rel.policy.action_relative
+    assert torch.allclose(rel.policy.action_center, (offset.amax(0) + offset.amin(0)) / 2)
+    assert torch.allclose(rel.policy.action_scale, (offset.amax(0) - offset.amin(0)) / 2)
+    pred = rel.policy.act(None, data.global_feat, data.proprio, deterministic=True)
+    err_rel = float(((pred - data.actions) ** 2).mean())
+    assert err_rel < 0.2 * float(((offset - offset.mean(0)) ** 2).mean())  # it learned the offsets
+    # absolute targets over the whole workspace, from the same steps: their error is far larger
+    [ab] = fit(data, "global", [0], cfg, stacked=False, progress=False, action_norm="minmax")
+    err_abs = float(((ab.policy.act(None, data.global_feat, data.proprio, deterministic=True) - data.actions) ** 2).mean())
+    assert err_abs > 3 * err_rel

@@ -183,3 +183,40 @@ def test_deploy_dry_run_sends_nothing_and_ctrl_c_stops(trained, tiny_so101):
     bad.names = bad.names[:-1]
     with pytest.raises(ValueError, match="gripper.pos"):
         runner.check_robot(bad)
+
+
+def test_relative_policy_offline_errors_and_deploy_bounds(trained, tiny_so101):
+    """A policy of joint-target offsets (action_norm "relative") through the offline table and the deploy loop."""
+    from afa.policy.train import train_policies
+
+    root, _, paths, _ = trained
+    cfg = TrainConfig(steps=30, batch_size=16, lr=3e-3, warmup_steps=5, hidden=(32, 32), eval_every=30, device="cpu")
+    out = root / "policies-relative" / "seed0"
+    train_policies(paths["train"][1], paths["train"][0], "global", [0], cfg, [out], progress=False,
+                   stacked=False, action_norm="relative")
+    policy, ckpt = load_policy(out / "policy.pt")
+    with h5py.File(paths["train"][0], "r") as d:
+        a_train = d["actions"][:]
+    assert policy.action_relative and ckpt["action_norm"] == "relative"
+    assert ckpt["action_bounds"]["low"] == pytest.approx(a_train.min(0).tolist())
+    demos, feats = paths["ood"]
+    row = offline_errors(out / "policy.pt", feats, demos, tolerance=0.25)
+    with h5py.File(demos, "r") as d, h5py.File(feats, "r") as f:
+        act, prop, glob = d["actions"][:].astype(np.float64), d["proprio"][:], f["global"][:]
+    with torch.no_grad():
+        pred = policy.act(None, torch.from_numpy(glob), torch.from_numpy(prop), deterministic=True).double().numpy()
+    scale = policy.action_scale.double().numpy()
+    assert row["mse_raw"] == pytest.approx(np.mean((pred - act) ** 2), rel=1e-5)  # in joint units
+    assert row["mse"] == pytest.approx(np.mean(((pred - act) / scale) ** 2), rel=1e-5)  # in the offsets' units
+    # deployment clamps to the targets' training range, not to the offsets'
+    runner = PolicyRunner.load(str(out / "policy.pt"))
+    np.testing.assert_allclose(runner.low.numpy(), a_train.min(0), atol=1e-4)
+    np.testing.assert_allclose(runner.high.numpy(), a_train.max(0), atol=1e-4)
+    robot = RecordedSO101(tiny_so101, episode=3)
+    actions = run_loop(robot, runner, runner.fps, max_steps=3, clock=iter(np.arange(0, 100, 0.01)).__next__,
+                       sleep=lambda s: None)
+    with h5py.File(paths["test"][0], "r") as d, h5py.File(paths["test"][1], "r") as f:
+        ref = policy.act(None, torch.from_numpy(f["global"][:3]), torch.from_numpy(d["proprio"][:3]),
+                         deterministic=True).clamp(runner.low, runner.high).numpy()
+    got = np.array([[a[f"{j}.pos"] for j in JOINTS] for a in actions])
+    np.testing.assert_allclose(got, ref, atol=2e-2)  # the state added back: targets, not offsets
