@@ -31,6 +31,6 @@ twin:
   rollouts: 20
   max_steps: 60
   demo_max_steps: 80
-  noise_deg: 1.0       # DART: the arm runs the expert's targets + N(0, 1 degree) per joint; labels stay clean
-  actions: relative    # the policies predict each joint target's offset from the present joint state
+  noise_deg: 0.0       # DART recording (1.0 tried: the same table; README "SO-101 twin")
+  actions: absolute    # or relative: offsets from the present joint state (tried with DART: the same table)
   bootstrap_reps: 2000
