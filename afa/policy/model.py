@@ -31,7 +31,13 @@ from torch import nn
 from afa.io import checkpoint as checkpoint_file
 from afa.policy.pooling import Pooling, create_pooling
 
-__all__ = ["Policy", "save_policy", "load_policy", "truncated_normal", "check_features_match"]
+__all__ = ["Policy", "save_policy", "load_policy", "truncated_normal", "check_features_match", "ACTION_NORMS"]
+
+#: How actions are mapped onto the policy's tanh range: "none" (sim actions are in [-1, 1]), "minmax" (each
+#: dimension's training-split [min, max] onto [-1, 1]: real arms' joint targets; un-normalised in ``act``) or
+#: "relative" (the same on each target's offset from the present joint state, ``action - proprio``; ``act``
+#: adds the state back).
+ACTION_NORMS = ("none", "minmax", "relative")
 
 CHECKPOINT_FORMAT = checkpoint_file.FORMAT
 
@@ -175,6 +181,16 @@ class Policy(nn.Module):
                 f"but proprio has {self.proprio_dim} values and the actions {self.action_dim}"
             )
         self.action_relative = bool(relative)
+
+    def fit_action_norm(self, kind: str, actions: torch.Tensor, proprio: torch.Tensor) -> None:
+        """Set the action norm ``kind`` (one of :data:`ACTION_NORMS`) from the training split's actions and states."""
+        if kind not in ACTION_NORMS:
+            raise ValueError(f"unknown action_norm {kind!r}; allowed: {', '.join(ACTION_NORMS)}")
+        if kind == "none":
+            return
+        self.set_action_relative(kind == "relative")
+        target = actions - proprio if kind == "relative" else actions
+        self.set_action_range(target.amin(0), target.amax(0))
 
     def target_action(self, action: torch.Tensor, proprio: torch.Tensor) -> torch.Tensor:
         """The network's training target for expert ``action`` taken at joint state ``proprio``: the normalised

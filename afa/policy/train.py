@@ -32,7 +32,7 @@ from afa.core.utils import resolve_device, stable_hash
 from afa.io import atomic_path
 from afa.io import demos as demos_file
 from afa.io import features as features_file
-from afa.policy.model import Policy, save_policy
+from afa.policy.model import ACTION_NORMS, Policy, save_policy
 from afa.policy.pooling import Pooling, create_pooling
 from afa.policy.seeds import make_strategy
 
@@ -153,11 +153,6 @@ class SeedResult:
     curve: list[dict[str, float]]
 
 
-#: How actions are mapped onto the policy's tanh range: "none" (sim actions are in [-1, 1]), "minmax" (each
-#: dimension's training-split [min, max] onto [-1, 1]: real arms' joint targets; un-normalised in ``act``) or
-#: "relative" (the same on each target's offset from the present joint state, ``action - proprio``; ``act``
-#: adds the state back).
-ACTION_NORMS = ("none", "minmax", "relative")
 
 
 class _Inputs:
@@ -196,12 +191,7 @@ def _init_policies(data: TrainData, pooling: str, pooling_params: dict[str, Any]
     pstd = data.proprio[train_idx].std(0, unbiased=False)
     for p in policies:
         p.set_proprio_stats(pmean, pstd)
-        if action_norm == "minmax":
-            p.set_action_range(data.actions[train_idx].amin(0), data.actions[train_idx].amax(0))
-        elif action_norm == "relative":
-            p.set_action_relative(True)
-            offset = data.actions[train_idx] - data.proprio[train_idx]
-            p.set_action_range(offset.amin(0), offset.amax(0))
+        p.fit_action_norm(action_norm, data.actions[train_idx], data.proprio[train_idx])
         p.to(device).train()
     return policies
 
