@@ -22,7 +22,6 @@ __all__ = ["PoolingFacts", "pooling_catalog", "pooling_facts", "check_pooling_pa
 #: The pooling package's folder (``afa/policy/pooling``).
 POOLING_DIR = Path(__file__).resolve().parents[1] / "policy" / "pooling"
 _PACKAGE = "afa.policy.pooling"
-_BASE_CLASS = "Pooling"  # in base.py; its constructor's arguments are not hyper-parameters
 _FIXED_ARGS = ("self", "in_features", "grid")
 
 
@@ -96,7 +95,8 @@ def _inherited(classes: dict[str, _Class], name: str, field: str) -> Any:
 
 
 def _catalog(folder: str) -> tuple[dict[str, PoolingFacts], dict[str, str]]:
-    files = tuple((p.name, p.stat().st_mtime_ns, p.stat().st_size) for p in sorted(Path(folder).glob("*.py")))
+    stats = [(p.name, p.stat()) for p in sorted(Path(folder).glob("*.py"))]
+    files = tuple((name, st.st_mtime_ns, st.st_size) for name, st in stats)
     return _parse(folder, files)  # parsed again only when a file changes
 
 

@@ -260,7 +260,7 @@ class Policy(nn.Module):
             mean = truncated_normal(mean, self.action_std, -1.0, 1.0, generator=generator)
         action = self.unnormalise_action(mean)
         if self.action_relative:  # the offset from the present joint state
-            action = action + proprio.to(action.dtype).to(action.device)
+            action = action + proprio.to(action)
         return action
 
     def model_config(self) -> dict[str, Any]:

@@ -153,8 +153,6 @@ class SeedResult:
     curve: list[dict[str, float]]
 
 
-
-
 class _Inputs:
     """The training tensors on the device; ``gather`` turns frame indices into model inputs."""
 

@@ -394,6 +394,12 @@ def twin_entry():
     }
 
 
+def real_action_norm(wildcards):
+    """Min-max joint targets for real datasets; the twin's may be offsets from the state (twin.actions)."""
+    relative = wildcards.real == TWIN_NAME and TWIN["actions"] == "relative"
+    return "relative" if relative else "minmax"
+
+
 def twin_import_params(wildcards):
     split = "test" if wildcards.twin_split.endswith("-test") else "train"
     return {"entry": twin_entry(), "split": split}

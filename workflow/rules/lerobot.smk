@@ -109,7 +109,7 @@ rule real_train:
         seeds=SEEDS,
         train=config["train"],
         pooling_params=pooling_params,
-        action_norm="minmax",
+        action_norm=real_action_norm,
         stacked="on_cuda",
     script:
         "../scripts/train.py"

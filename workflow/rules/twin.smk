@@ -78,13 +78,6 @@ use rule real_train as twin_train with:
         "benchmarks/twin_train/{pvr}/{pooling}/{real}.tsv"
     wildcard_constraints:
         real=TWIN_NAME,
-    params:
-        code=pooling_code_hash("train.py"),
-        seeds=SEEDS,
-        train=config["train"],
-        pooling_params=pooling_params,
-        action_norm="relative" if TWIN["actions"] == "relative" else "minmax",
-        stacked="on_cuda",
 
 
 rule twin_eval:
