@@ -74,7 +74,9 @@ class CodeGraph:
 
     def imports_of_file(self, path: Path, module: str | None = None) -> set[str]:
         """The ``afa`` modules a file imports (anywhere in it), with their parent packages."""
-        tree = ast.parse(Path(path).read_text(), filename=str(path))
+        return self._imports_in(ast.parse(Path(path).read_text(), filename=str(path)), path, module)
+
+    def _imports_in(self, tree: ast.AST, path: Path, module: str | None) -> set[str]:
         is_pkg = Path(path).name == "__init__.py"
         out: set[str] = set()
         for node in ast.walk(tree):
@@ -94,9 +96,16 @@ class CodeGraph:
                     out.update(self._resolve(name))
         return out
 
+    def _load(self, module: str) -> None:
+        """Parse a module once for both its imports and its normalised code (the docstrings go after the imports)."""
+        path = self.files[module]
+        tree = ast.parse(path.read_text(), filename=str(path))
+        self._imports[module] = frozenset(self._imports_in(tree, path, module) - {module})
+        self._code[module] = ast.dump(_strip_docstrings(tree))
+
     def imports(self, module: str) -> frozenset[str]:
         if module not in self._imports:
-            self._imports[module] = frozenset(self.imports_of_file(self.files[module], module) - {module})
+            self._load(module)
         return self._imports[module]
 
     def closure(self, start: set[str], skip: frozenset[str] = frozenset()) -> set[str]:
@@ -131,7 +140,7 @@ class CodeGraph:
 
     def module_code(self, module: str) -> str:
         if module not in self._code:
-            self._code[module] = normalized_code(self.files[module])
+            self._load(module)
         return self._code[module]
 
 
