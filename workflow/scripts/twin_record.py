@@ -10,4 +10,4 @@ from afa.sim.so101 import record_demos  # noqa: E402
 t = snakemake.params.twin
 h, w = t["image_size"]
 record_demos(snakemake.params.root, n_episodes=t["demos"], height=h, width=w, max_steps=t["demo_max_steps"],
-             noise_deg=t["noise_deg"])
+             noise_deg=t["noise_deg"], video=t["video"])

@@ -84,9 +84,10 @@ def expert_success(n: int = 100, domain: str = "id", seed: int = 0, max_steps: i
             "seconds": round(time.perf_counter() - t0, 1)}
 
 
-def _features(h: int, w: int, cameras: tuple[str, ...]) -> dict[str, Any]:
+def _features(h: int, w: int, cameras: tuple[str, ...], video: bool = True) -> dict[str, Any]:
     names = [f"{j}.pos" for j in JOINTS]
-    feats = {CAMERA_KEYS[c]: {"dtype": "video", "shape": (h, w, 3), "names": ["height", "width", "channels"]}
+    kind = "video" if video else "image"
+    feats = {CAMERA_KEYS[c]: {"dtype": kind, "shape": (h, w, 3), "names": ["height", "width", "channels"]}
              for c in cameras}
     feats["observation.state"] = {"dtype": "float32", "shape": (6,), "names": names}
     feats["action"] = {"dtype": "float32", "shape": (6,), "names": names}
@@ -126,11 +127,15 @@ def _save_episode(ds: Any, frames: list[tuple], cameras: tuple[str, ...], episod
 def record_demos(root: str | os.PathLike, n_episodes: int = 60, height: int = 224, width: int = 224,
                  max_steps: int = 80, max_tries: int | None = None, cameras: tuple[str, ...] = ("top", "wrist"),
                  repo_id: str = "local/so101_twin", crf: int = 30, preset: int = 8,
-                 noise_deg: float = 0.0) -> dict[str, Any]:
+                 noise_deg: float = 0.0, video: bool = True) -> dict[str, Any]:
     """Record ``n_episodes`` successful expert episodes into a LeRobot dataset at ``root`` (replaced atomically).
 
     ``noise_deg``: executed-action noise of :func:`run_expert` (the dataset's ``action`` is the clean target;
     ``observation.state`` the perturbed arm's), seeded per layout.
+    ``video``: the cameras as AV1 videos (``crf``, ``preset``; lerobot-record's default) or, False, as lossless
+    PNG frames (lerobot-record's ``--dataset.video=false``): the frames a policy trains on are then the frames
+    the twin renders when it is deployed (frozen CNN features of clean renders change by more after the codec
+    than between layouts: README "SO-101 twin").
 
     Returns stats: episodes, frames, tries, layout rollouts kept, seconds.
     """
@@ -144,9 +149,9 @@ def record_demos(root: str | os.PathLike, n_episodes: int = 60, height: int = 22
     tmp = root.with_name(f".{root.name}.tmp")
     shutil.rmtree(tmp, ignore_errors=True)
     t0 = time.perf_counter()
-    ds = LeRobotDataset.create(repo_id, fps=FPS, features=_features(height, width, cameras), root=tmp,
-                               robot_type="so101_follower", use_videos=True,
-                               rgb_encoder=RGBEncoderConfig(preset=preset, crf=crf))
+    codec = {"rgb_encoder": RGBEncoderConfig(preset=preset, crf=crf)} if video else {}
+    ds = LeRobotDataset.create(repo_id, fps=FPS, features=_features(height, width, cameras, video), root=tmp,
+                               robot_type="so101_follower", use_videos=video, **codec)
     sim = TwinSim(height, width)
     fine, ep_index, frame_index, kept = [], [], [], []
     max_tries = max_tries or 3 * n_episodes
@@ -171,7 +176,8 @@ def record_demos(root: str | os.PathLike, n_episodes: int = 60, height: int = 22
     ds.finalize()
     sim.close()
     _write_masks(tmp / "afa_masks.h5", fine, ep_index, frame_index)
-    stats = {"episodes": len(kept), "frames": len(fine), "tries": tries, "noise_deg": noise_deg, "layout_rollouts": kept,
+    stats = {"episodes": len(kept), "frames": len(fine), "tries": tries, "noise_deg": noise_deg, "video": video,
+             "layout_rollouts": kept,
              "seconds": round(time.perf_counter() - t0, 1)}
     with atomic_path(tmp / "afa_twin.json") as p:
         Path(p).write_text(json.dumps(stats, indent=1))
