@@ -52,3 +52,32 @@ def test_deploy_loop_closes_the_loop_on_the_twin():
     actions = run_loop(robot, runner, 10, 55, clock=lambda: 0.0, sleep=lambda _s: None)
     assert len(actions) == 55 and not robot.is_connected
     assert robot.result == {"score": 1.0, "lifted": True, "placed": True, "steps": 55}
+
+
+def test_lossless_recording_gives_the_deployed_frames_and_video_does_not(tmp_path):
+    """twin.video false: every frame read back through LeRobot's reader and the importer's conversion is the
+    frame the twin renders at deployment (same layout, same state); the AV1 video (lerobot-record's default)
+    is not, which is why the option exists."""
+    from lerobot.datasets.lerobot_dataset import LeRobotDataset
+
+    from afa.robots.importer import _hwc_uint8
+    from afa.sim.so101 import record_demos
+    from afa.sim.so101.record import DEMO_SEED
+
+    stats = {}
+    for video in (False, True):
+        root = tmp_path / f"video{int(video)}" / "so101_twin"
+        stats[video] = record_demos(root, n_episodes=1, height=48, width=48, cameras=("top",), video=video)
+        ds = LeRobotDataset("local/so101_twin", root=root, return_uint8=True)
+        assert ds.meta.features["observation.images.top"]["dtype"] == ("video" if video else "image")
+        frames = [_hwc_uint8(ds[i]["observation.images.top"]) for i in (0, len(ds) - 1)]
+        robot = make_twin("id", DEMO_SEED, stats[video]["layout_rollouts"][0], cameras=("top",), height=48, width=48)
+        robot.connect()
+        first = robot.get_observation()["top"]
+        robot.disconnect()
+        if video:
+            assert not np.array_equal(frames[0], first)  # the codec changed the frame
+        else:
+            np.testing.assert_array_equal(frames[0], first)
+            assert frames[1].shape == (48, 48, 3) and not np.array_equal(frames[1], first)  # the arm moved
+    assert stats[False]["video"] is False and stats[False]["frames"] == stats[True]["frames"]
