@@ -1,6 +1,7 @@
 """How far a video codec moves a frozen PVR's features of the twin's frames, against a change of layout.
 
     MUJOCO_GL=egl python -m afa.sim.so101.codec_gap [--pvr efficientnet_lite0] [--layouts 20] [--size 224]
+        [--sensor-noise 0]
 
 A twin policy trains on the frames of its recorded LeRobot dataset and is deployed on the frames the twin
 renders. With lerobot-record's default (AV1, yuv420p, crf 30) the training frames are the decoded video, so
@@ -82,8 +83,12 @@ def _first_frames(n: int, size: int) -> np.ndarray:
 
 
 def gap_table(pvr_name: str = "efficientnet_lite0", n: int = 20, size: int = 224,
-              weights_dir: str = "resources/weights") -> list[dict[str, Any]]:
-    """One row per transformation: name, psnr, the features' distance to the rendered frame's (global, tokens)."""
+              weights_dir: str = "resources/weights", sensor_noise: float = 0.0) -> list[dict[str, Any]]:
+    """One row per transformation: name, psnr, the features' distance to the rendered frame's (global, tokens).
+
+    ``sensor_noise`` > 0: the "rendered" frames get Gaussian noise of that standard deviation (grey levels,
+    seeded, rounded), a camera's read noise, before anything else.
+    """
     import torch
 
     from afa.pvr import create_pvr
@@ -94,9 +99,12 @@ def gap_table(pvr_name: str = "efficientnet_lite0", n: int = 20, size: int = 224
         out = pvr.encode(torch.from_numpy(np.ascontiguousarray(x)))
         return out.global_feat.numpy(), out.tokens.numpy()
 
+    rng = np.random.default_rng(0)
     live = _first_frames(n, size)
+    if sensor_noise > 0:
+        live = np.clip(np.rint(live + rng.normal(0.0, sensor_noise, live.shape)), 0, 255).astype(np.uint8)
     g0, t0 = feats(live)
-    noise = np.random.default_rng(0).integers(-1, 2, live.shape)
+    noise = rng.integers(-1, 2, live.shape)
     variants = {name: roundtrip(live, *spec) for name, spec in CODECS.items()}
     variants["uniform noise of +-1 grey level"] = np.clip(live + noise, 0, 255).astype(np.uint8)
     rows = [{"frames": "the next layout's rendered frame (what the policy must tell apart)",
@@ -115,9 +123,11 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--layouts", type=int, default=20)
     p.add_argument("--size", type=int, default=224)
     p.add_argument("--weights-dir", default="resources/weights")
+    p.add_argument("--sensor-noise", type=float, default=0.0, help="Gaussian read noise on the rendered frames")
     a = p.parse_args(argv)
-    rows = gap_table(a.pvr, a.layouts, a.size, a.weights_dir)
-    print(f"{a.pvr}, top camera, first frames of {a.layouts} demonstration layouts at {a.size} px")
+    rows = gap_table(a.pvr, a.layouts, a.size, a.weights_dir, a.sensor_noise)
+    print(f"{a.pvr}, top camera, first frames of {a.layouts} demonstration layouts at {a.size} px, "
+          f"sensor noise {a.sensor_noise:g} grey levels")
     print("| frames | PSNR (dB) | global feature distance | token distance |\n|---|---|---|---|")
     for r in rows:
         print(f"| {r['frames']} | {r['psnr']:.1f} | {r['global']:.3f} | {r['tokens']:.3f} |")

@@ -37,3 +37,6 @@ def test_gap_table_on_twin_frames():
     recorded = rows[next(iter(CODECS))]
     assert recorded["global"] > 0 and recorded["tokens"] > 0 and 20 < recorded["psnr"] < 60
     assert len(rows) == len(CODECS) + 2
+    noisy = {r["frames"]: r for r in gap_table("random_vit_t16", n=3, size=48, sensor_noise=2.0)}
+    assert noisy["H.264 crf 0 rgb24 (lossless)"]["global"] == 0.0
+    assert noisy[next(iter(CODECS))]["global"] != recorded["global"]  # the noise reached the frames
