@@ -378,6 +378,7 @@ def real_reports():
 TWIN = config["twin"]
 TWIN_NAME = "so101_twin"
 TWIN_SPLIT_RE = f"{TWIN_NAME}(-test)?"
+TWIN_SCENES_RE = f"{TWIN_NAME}-scenes-(id|distractors|lighting|ood)"
 
 
 def twin_entry():
@@ -398,6 +399,11 @@ def real_action_norm(wildcards):
     """Min-max joint targets for real datasets; the twin's may be offsets from the state (twin.actions)."""
     relative = wildcards.real == TWIN_NAME and TWIN["actions"] == "relative"
     return "relative" if relative else "minmax"
+
+
+def twin_keys(*keys):
+    """The twin config's ``keys`` only, as a rule's params: a change to another key reruns nothing of it."""
+    return {k: TWIN[k] for k in keys}
 
 
 def twin_import_params(wildcards):

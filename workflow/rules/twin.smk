@@ -10,9 +10,10 @@ localrules:
 
 
 rule twin:
-    """The Table II counterpart from closed-loop rollouts on the twin."""
+    """The Table II counterpart from closed-loop rollouts on the twin, and the attention figure."""
     input:
         "reports/table_real_world.md",
+        "reports/fig_attention_twin.pdf",
 
 
 rule twin_record:
@@ -32,7 +33,7 @@ rule twin_record:
     params:
         code=code_hash("twin_record.py"),
         root=lambda w, output: os.path.dirname(os.path.dirname(output[0])),
-        twin=config["twin"],
+        twin=twin_keys("demos", "image_size", "demo_max_steps", "noise_deg", "video"),
     script:
         "../scripts/twin_record.py"
 
@@ -68,7 +69,7 @@ use rule features as twin_features with:
     benchmark:
         "benchmarks/features/{pvr}/{task}.tsv"
     wildcard_constraints:
-        task=TWIN_SPLIT_RE,
+        task=f"({TWIN_SPLIT_RE})|({TWIN_SCENES_RE})",
 
 
 use rule real_train as twin_train with:
@@ -104,7 +105,7 @@ rule twin_eval:
         runtime=120,
     params:
         code=pooling_code_hash("twin_eval.py"),
-        twin=config["twin"],
+        twin=twin_keys("image_size", "rollouts", "max_steps"),
         weights_dir=config["weights_dir"],
     script:
         "../scripts/twin_eval.py"
@@ -126,3 +127,56 @@ rule twin_table:
         reps=config["twin"]["bootstrap_reps"],
     script:
         "../scripts/twin_table.py"
+
+
+rule twin_scenes:
+    """The expert's frames in rollout 0 of a domain at the first seed (the strips' scene), as a demos file."""
+    output:
+        f"results/demos/{TWIN_NAME}-scenes-{{domain}}.h5",
+    log:
+        "logs/twin_scenes/{domain}.log",
+    wildcard_constraints:
+        domain="id|distractors|lighting|ood",
+    conda:
+        "../envs/afa.yaml"
+    threads: 1
+    resources:
+        mem_mb=2000,
+        runtime=10,
+    params:
+        code=code_hash("twin_scenes.py"),
+        twin=twin_keys("image_size", "camera", "attention_frames"),
+        seed=SEEDS[0],
+    script:
+        "../scripts/twin_scenes.py"
+
+
+rule fig_attention_twin:
+    """PVR and PVR+AFA attention on the twin's scene frames (the paper's Fig. 6; a CNN PVR has no row of its own)."""
+    input:
+        policies=[
+            f"results/policies/{pvr}/{pooling}/{TWIN_NAME}/seed{SEEDS[0]}/policy.pt"
+            for pvr in PVRS
+            for pooling in TWIN["poolings"]
+        ],
+        demos=[f"results/demos/{TWIN_NAME}-scenes-{d}.h5" for d in TWIN["domains"]],
+        features=[
+            f"results/features/{pvr}/{TWIN_NAME}-scenes-{d}.h5"
+            for pvr in PVRS
+            for d in TWIN["domains"]
+        ],
+    output:
+        report(
+            "reports/fig_attention_twin.pdf",
+            caption="../report/fig_attention_twin.rst",
+            category="SO-101 twin",
+        ),
+    log:
+        "logs/fig_attention_twin.log",
+    conda:
+        "../envs/afa.yaml"
+    params:
+        code=code_hash("fig_attention_twin.py"),
+        frames=TWIN["attention_frames"],
+    script:
+        "../scripts/fig_attention_twin.py"

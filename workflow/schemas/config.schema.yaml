@@ -272,6 +272,7 @@ properties:
       noise_deg: {description: "While recording, the arm executes the expert's targets plus Gaussian noise of this standard deviation (degrees, the five arm joints); the labels stay the clean targets, so the demonstrations show recoveries (DART). 0: none. Failed episodes are discarded and more layouts tried.", type: number, minimum: 0, default: 0}
       video: {description: "How the dataset stores both cameras: true, AV1 videos as lerobot-record does by default; false, lossless PNG frames (lerobot-record --dataset.video=false), so that the policies train on the frames the twin renders when deployed (README \"SO-101 twin\": the codec moves frozen features of clean renders further than a change of layout does).", type: boolean, default: true}
       actions: {description: "What the policies predict: the joint targets (absolute, normalised per joint to [-1, 1]) or each target's offset from the present joint state (relative; deployment adds the state back and clamps to the targets' range).", type: string, enum: [absolute, relative], default: absolute}
+      attention_frames: {description: "Frames of the expert's trajectory in one evaluation scene per domain (rollout 0 at the first seed) on which reports/fig_attention_twin.pdf draws each policy's attention.", type: integer, minimum: 1, default: 4}
       bootstrap_reps: {description: Stratified-bootstrap resamples of the table's intervals., type: integer, minimum: 100, default: 2000}
   cluster:
     description: >-
