@@ -221,7 +221,7 @@ def _policy_row(path: str | os.PathLike, splits: Sequence[tuple[str, str, str]],
     return (f"{cfg['pvr']} {method}\n{cfg['task']} seed {cfg.get('seed')}", panels) if panels else None
 
 
-def _draw_attention_rows(rows: list, out_pdf: str | os.PathLike) -> None:
+def _draw_attention_rows(rows: list, out_pdf: str | os.PathLike, frames: str = "real frames") -> None:
     import matplotlib
 
     matplotlib.use("Agg")
@@ -241,7 +241,7 @@ def _draw_attention_rows(rows: list, out_pdf: str | os.PathLike) -> None:
             axes[2 * r + 1, c].imshow(im)
             axes[2 * r + 1, c].imshow(m / max(float(m.max()), 1e-12), cmap="jet", alpha=0.5, vmin=0, vmax=1)
         axes[2 * r, 0].text(-0.1, 0.5, title, fontsize=6, ha="right", va="center", transform=axes[2 * r, 0].transAxes)
-    fig.suptitle("Fig. 6 (real world): PVR and PVR+AFA attention on real frames (mean over heads)", fontsize=8)
+    fig.suptitle(f"Fig. 6 (real world): PVR and PVR+AFA attention on {frames} (mean over heads)", fontsize=8)
     fig.tight_layout()
     with atomic_path(out_pdf) as tmp:
         fig.savefig(tmp)
@@ -250,7 +250,7 @@ def _draw_attention_rows(rows: list, out_pdf: str | os.PathLike) -> None:
 
 @torch.no_grad()
 def plot_attention_real(policy_paths: Sequence[str | os.PathLike], splits: Sequence[tuple[str, str, str]],
-                        out_pdf: str | os.PathLike, frames_per_split: int = 3) -> None:
+                        out_pdf: str | os.PathLike, frames_per_split: int = 3, frames: str = "real frames") -> None:
     """PVR and PVR+AFA attention on real frames: ``fig_attention_real.pdf`` (the paper's Fig. 6).
 
     A row per checkpoint: an AFA policy's query attention, or for a policy on the PVR's own feature
@@ -260,10 +260,10 @@ def plot_attention_real(policy_paths: Sequence[str | os.PathLike], splits: Seque
         policy_paths: checkpoints, one row each (PVR / dataset from their configs).
         splits: (label, demos path, features path) of the held-out splits whose frames are shown; a policy
             is drawn on the splits whose demos are of its dataset.
-        frames_per_split: evenly spaced frames of each split.
+        frames_per_split: evenly spaced frames of each split. frames: what the frames are, for the title.
     """
     rows = [row for row in (_policy_row(p, splits, frames_per_split) for p in policy_paths) if row]
     if not rows:
         raise ValueError("fig_attention_real: no policy with attention (an AFA query or a ViT's CLS attention) "
                          "matches the given splits")
-    _draw_attention_rows(rows, out_pdf)
+    _draw_attention_rows(rows, out_pdf, frames)

@@ -101,3 +101,25 @@ def test_closed_loop_table_ii(twin_run, tmp_path):
     assert cell.n_rollouts == 2 and cell.ci_low <= cell.score <= cell.ci_high
     md = (tmp_path / "t.md").read_text()
     assert "PVR+AFA" in md and f"{PAPER_TABLE_II[('afa', 'ood')]:.1f}" in md
+
+
+def test_attention_figure_on_the_twin_scenes(twin_run, tmp_path):
+    """fig_attention_twin's chain: scene frames -> the feature cache -> both policies' attention drawn."""
+    from afa.pvr.features import extract_features
+    from afa.robots.offline import _policy_row, plot_attention_real
+    from afa.sim.so101.scenes import write_scene_frames
+
+    _, _, _, _, policies = twin_run
+    splits = []
+    for domain in ("id", "ood"):
+        demos = tmp_path / f"so101_twin-scenes-{domain}.h5"
+        write_scene_frames(demos, domain, 0, 2, H, W)
+        feats = tmp_path / "features" / f"so101_twin-scenes-{domain}.h5"
+        extract_features(PVR, demos, feats, progress=False)
+        splits.append((domain, str(demos), str(feats)))
+    rows = {pooling: _policy_row(p, splits, 2) for pooling, p in policies.items()}
+    # the ViT's CLS attention for the PVR's own feature, the query for AFA: 2 frames x 2 domains each
+    assert {"global", "afa"} <= set(rows) and all(r is not None and len(r[1]) == 4 for r in rows.values())
+    assert "PVR+AFA" in rows["afa"][0] and "PVR\n" in rows["global"][0]
+    plot_attention_real(list(policies.values()), splits, tmp_path / "fig.pdf", frames_per_split=2, frames="twin")
+    assert (tmp_path / "fig.pdf").read_bytes()[:4] == b"%PDF"
