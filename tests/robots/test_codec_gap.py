@@ -1,4 +1,4 @@
-"""The codec-gap measurement (afa.sim.so101.codec_gap): its distance against an independent formula, the
+"""The codec-gap measurement (afa.robots.codec_gap): its distance against an independent formula, the
 lossless codec exact and the recorded one not, and the table on a few real twin frames."""
 
 from __future__ import annotations
@@ -6,7 +6,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from afa.sim.so101.codec_gap import CODECS, gap_table, relative_distance, roundtrip
+from afa.robots.codec_gap import CODECS, gap_table, relative_distance, roundtrip
 
 
 def test_relative_distance_matches_a_loop():

@@ -1,6 +1,6 @@
 """How far a video codec moves a frozen PVR's features of the twin's frames, against a change of layout.
 
-    MUJOCO_GL=egl python -m afa.sim.so101.codec_gap [--pvr efficientnet_lite0] [--layouts 20] [--size 224]
+    MUJOCO_GL=egl python -m afa.robots.codec_gap [--pvr efficientnet_lite0] [--layouts 20] [--size 224]
         [--sensor-noise 0]
 
 A twin policy trains on the frames of its recorded LeRobot dataset and is deployed on the frames the twin
@@ -69,9 +69,7 @@ def _psnr(a: np.ndarray, b: np.ndarray) -> float:
 
 
 def _first_frames(n: int, size: int) -> np.ndarray:
-    from afa.sim.so101.env import TwinSim
-    from afa.sim.so101.layout import sample_layout
-    from afa.sim.so101.record import DEMO_SEED
+    from afa.sim.so101 import DEMO_SEED, TwinSim, sample_layout
 
     sim = TwinSim(size, size)
     frames = []
@@ -118,7 +116,7 @@ def gap_table(pvr_name: str = "efficientnet_lite0", n: int = 20, size: int = 224
 
 
 def main(argv: list[str] | None = None) -> int:
-    p = argparse.ArgumentParser(prog="python -m afa.sim.so101.codec_gap", description=__doc__.split("\n\n")[0])
+    p = argparse.ArgumentParser(prog="python -m afa.robots.codec_gap", description=__doc__.split("\n\n")[0])
     p.add_argument("--pvr", default="efficientnet_lite0")
     p.add_argument("--layouts", type=int, default=20)
     p.add_argument("--size", type=int, default=224)
