@@ -31,8 +31,8 @@ twin:
   rollouts: 20
   max_steps: 60
   demo_max_steps: 80
-  noise_deg: 0.0       # DART recording (1.0 tried: the same table; README "SO-101 twin")
-  video: false        # the cameras as lossless PNG frames: the policies train on the frames the twin renders
+  noise_deg: 0.0       # DART recording (1.0 with relative actions tried; README "SO-101 twin")
+  video: false         # the cameras as lossless PNG frames: the policies train on the frames the twin renders
                        # (AV1, lerobot-record's default, moved the features further than a new layout does)
-  actions: absolute    # or relative: offsets from the present joint state (tried with DART: the same table)
+  actions: absolute    # or relative: offsets from the present joint state
   bootstrap_reps: 2000
