@@ -15,12 +15,9 @@ from __future__ import annotations
 
 import argparse
 import io
-import os
 from typing import Any
 
 import numpy as np
-
-os.environ.setdefault("MUJOCO_GL", "egl")
 
 __all__ = ["CODECS", "roundtrip", "relative_distance", "gap_table"]
 
@@ -69,6 +66,9 @@ def _psnr(a: np.ndarray, b: np.ndarray) -> float:
 
 
 def _first_frames(n: int, size: int) -> np.ndarray:
+    from afa.sim import ensure_gl_backend
+
+    ensure_gl_backend()  # before mujoco is imported: the GL backend and the job's EGL device, or a clear error
     from afa.sim.so101 import DEMO_SEED, TwinSim, sample_layout
 
     sim = TwinSim(size, size)
