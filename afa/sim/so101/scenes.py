@@ -52,6 +52,7 @@ def write_scene_frames(out_path: str | os.PathLike, domain: str, seed: int, n_fr
     import afa
     from afa.io import atomic_path
     from afa.io import demos as demos_file
+    from afa.sim.so101.record import CAMERA_KEYS
 
     fr = scene_frames(domain, seed, 0, n_frames, height, width, camera)
     n = len(fr["images"])
@@ -59,7 +60,7 @@ def write_scene_frames(out_path: str | os.PathLike, domain: str, seed: int, n_fr
         img, _ = demos_file.create_image_datasets(f, n, (height, width), masks=False)
         img[...] = fr["images"]
         demos_file.write_frame_arrays(f, fr["proprio"], fr["actions"], np.zeros(n, np.int32), fr["step"])
-        f.attrs.update({"task": task, "source": "twin_scenes", "split": domain, "camera": f"observation.images.{camera}",
+        f.attrs.update({"task": task, "source": "twin_scenes", "split": domain, "camera": CAMERA_KEYS[camera],
                         "image_size": np.asarray([height, width], np.int64), "n_episodes": 1,
                         "scene": json.dumps({"domain": domain, "seed": seed, "rollout": 0}),
                         "afa_version": afa.__version__})
