@@ -3,6 +3,7 @@
     from afa.pvr import create_pvr, list_pvrs
     pvr = create_pvr("efficientnet_lite0")          # weights from resources/weights or a PyPI package
     out = pvr.encode(images_uint8_bhwc)             # PVROutput(global_feat, tokens, attention)
+    two = with_views(pvr, 2)                        # frames of two camera views side by side (afa.pvr.views)
 
 The weights lock (preflight): ``read_lock(lock_path(manifest))`` is what the lock records;
 ``lock_state(name, weights_dir)`` says locked / unlocked / absent; ``verify_locked(name, weights_dir)``
@@ -20,6 +21,7 @@ from afa.pvr.registry import (
     weights_present,
     zoo_table_markdown,
 )
+from afa.pvr.views import SideBySide, with_views
 from afa.pvr.weights import (
     ChecksumError,
     MissingWeightsError,
@@ -49,4 +51,6 @@ __all__ = [
     "ChecksumError",
     "MissingWeightsError",
     "UnsafeCheckpointError",
+    "SideBySide",
+    "with_views",
 ]

@@ -44,17 +44,19 @@ def extract_features(
 
     Args:
         pvr_name: registry key (``afa.pvr.list_pvrs()``).
-        source_path: a demos or analysis-frames file with ``images`` uint8 (N, H, W, 3).
+        source_path: a demos or analysis-frames file with ``images`` uint8 (N, H, W, 3); an attribute
+            ``views`` = k > 1 means each frame is k camera views side by side, encoded view by view.
         out_path: the cache to write.
         weights_dir: folder of weight files (missing or corrupt weights raise before any work).
         batch_size: frames per forward pass. device: "auto" (GPU when there is one), "cpu", "cuda", ...
         progress: show a tqdm bar. source_rule: the rule that makes ``source_path`` (for error messages).
     """
     from afa.pvr import create_pvr
+    from afa.pvr.views import with_views
 
-    with open_h5(source_path, "source frames", source_rule):
-        pass  # a missing or broken source fails here, before the PVR is built
-    pvr = create_pvr(pvr_name, weights_dir=weights_dir, device=resolve_device(device))
+    with open_h5(source_path, "source frames", source_rule) as src:  # a missing or broken source fails here
+        views = int(src.attrs.get("views", 1))  # frames of several cameras side by side (afa.pvr.views)
+    pvr = with_views(create_pvr(pvr_name, weights_dir=weights_dir, device=resolve_device(device)), views)
     return write_features(pvr, source_path, out_path, batch_size=batch_size, progress=progress, source_rule=source_rule)
 
 

@@ -51,11 +51,13 @@ class PolicyRunner:
     """One control step: a robot observation dict in, a robot action dict out.
 
     Build with ``PolicyRunner.load(policy_path)``. ``low``/``high`` are the per-joint action limits.
+    ``cameras``: the robot's cameras the policy sees; several are placed side by side in this order, as the
+    importer placed them in training (``afa.pvr.views``).
     """
 
     policy: Any
     pvr: Any
-    camera: str
+    cameras: tuple[str, ...]
     state_names: list[str]
     action_names: list[str]
     fps: int
@@ -67,7 +69,7 @@ class PolicyRunner:
     def load(cls, policy_path: str, weights_dir: str = "resources/weights", device: str = "cpu",
              margin: float = 0.0, max_step: float | None = None) -> PolicyRunner:
         from afa.policy import check_features_match, load_policy
-        from afa.pvr import create_pvr
+        from afa.pvr import create_pvr, with_views
 
         policy, cfg = load_policy(policy_path, map_location=device)
         rec = cfg.get("lerobot")
@@ -79,7 +81,9 @@ class PolicyRunner:
         if margin < 0 or (max_step is not None and not max_step > 0):
             raise ValueError(f"margin must be >= 0 and max_step > 0, got {margin} and {max_step}")
         fa = cfg.get("features_attrs", {})
-        pvr = create_pvr(cfg["pvr"], weights_dir=weights_dir, device=device, pretrained=not fa.get("random_init"))
+        cameras = rec.get("cameras") or [rec["camera"]]
+        pvr = with_views(create_pvr(cfg["pvr"], weights_dir=weights_dir, device=device,
+                                    pretrained=not fa.get("random_init")), len(cameras))  # fmt: skip
         check_features_match(cfg, pvr.name, pvr.embed_dim, pvr.grid if cfg.get("grid") else None,
                              pvr.random_init, pvr.weights_sha256)
         if policy.action_relative:  # the norm is of offsets from the state: clamp to the targets' own range
@@ -89,25 +93,28 @@ class PolicyRunner:
             center, half = policy.action_center, policy.action_scale
         low = center - (1 + margin) * half
         high = center + (1 + margin) * half
-        return cls(policy, pvr, camera_name(rec["camera"]), list(rec["state_names"]), list(rec["action_names"]),
-                   int(rec["fps"]), low.cpu(), high.cpu(), max_step)
+        return cls(policy, pvr, tuple(camera_name(c) for c in cameras), list(rec["state_names"]),
+                   list(rec["action_names"]), int(rec["fps"]), low.cpu(), high.cpu(), max_step)
 
     def check_robot(self, robot: Any) -> None:
         """Raise before moving if the robot's observation/action features lack what the policy uses."""
         obs, act = dict(robot.observation_features), dict(robot.action_features)
-        missing = [k for k in (self.camera, *self.state_names) if k not in obs]
+        missing = [k for k in (*self.cameras, *self.state_names) if k not in obs]
         if missing:
             raise ValueError(f"the robot observes {sorted(obs)}; the policy needs {missing} as well (name the "
-                             f"camera {self.camera!r} in the robot's config)")
+                             f"cameras {list(self.cameras)} in the robot's config)")
         missing = [k for k in self.action_names if k not in act]
         if missing:
             raise ValueError(f"the robot takes actions {sorted(act)}; the policy sends {missing}")
 
     @torch.no_grad()
     def __call__(self, obs: Mapping[str, Any]) -> dict[str, float]:
-        image = np.asarray(obs[self.camera])
-        if image.dtype != np.uint8 or image.ndim != 3 or image.shape[-1] != 3:
-            raise ValueError(f"camera {self.camera!r} gave {image.dtype} {image.shape}; expected uint8 (H, W, 3)")
+        views = [np.asarray(obs[c]) for c in self.cameras]
+        for c, v in zip(self.cameras, views):
+            if v.dtype != np.uint8 or v.ndim != 3 or v.shape[-1] != 3 or v.shape != views[0].shape:
+                raise ValueError(f"camera {c!r} gave {v.dtype} {v.shape}; expected uint8 (H, W, 3), every camera "
+                                 f"the size of {self.cameras[0]!r} ({views[0].shape})")
+        image = views[0] if len(views) == 1 else np.concatenate(views, axis=1)  # side by side, as imported
         state = torch.tensor([[float(obs[k]) for k in self.state_names]], dtype=torch.float32)
         out = self.pvr.encode(torch.from_numpy(np.ascontiguousarray(image))[None])
         tokens = out.tokens if self.policy.pooling.uses_tokens else None
@@ -162,16 +169,16 @@ def run_loop(robot: Any, runner: Callable[[Mapping[str, Any]], dict[str, float]]
     return actions
 
 
-def make_so101(port: str, camera: str, camera_index: int | str, width: int | None, height: int | None,
+def make_so101(port: str, cameras: Mapping[str, int | str], width: int | None, height: int | None,
                fps: int, robot_id: str = "afa_so101") -> Any:
-    """An SO-101 follower with one OpenCV camera, through LeRobot's ``make_robot_from_config``."""
+    """An SO-101 follower with OpenCV cameras (name -> index or path), through LeRobot's ``make_robot_from_config``."""
     from lerobot.cameras.opencv.configuration_opencv import OpenCVCameraConfig
     from lerobot.robots import make_robot_from_config
     from lerobot.robots.so_follower import SO101FollowerConfig
 
-    cam = OpenCVCameraConfig(index_or_path=camera_index, fps=fps, width=width, height=height)
+    cams = {name: OpenCVCameraConfig(index_or_path=i, fps=fps, width=width, height=height) for name, i in cameras.items()}
     try:
-        return make_robot_from_config(SO101FollowerConfig(port=port, id=robot_id, cameras={camera: cam}))
+        return make_robot_from_config(SO101FollowerConfig(port=port, id=robot_id, cameras=cams))
     except ImportError as err:  # the motor bus SDK is an extra of LeRobot, not needed by the pipeline
         raise ImportError(f"{err}\nThe SO-101 driver needs LeRobot's feetech extra on the machine wired to the "
                           'arm: pip install "lerobot[feetech]==0.6.1"') from err
@@ -184,7 +191,8 @@ def _parser() -> argparse.ArgumentParser:
                    help="so101: the follower on --port; twin: the simulated SO-101 (afa.robots.twin)")
     p.add_argument("--port", default=None, help="serial port of the SO-101 follower, e.g. /dev/ttyACM0")
     p.add_argument("--robot-id", default="afa_so101", help="LeRobot calibration id of the arm")
-    p.add_argument("--camera-index", default="0", help="OpenCV index or device path of the policy's camera")
+    p.add_argument("--camera-index", default="0",
+                   help="OpenCV index or device path of the policy's camera (comma-separated, one per camera)")
     p.add_argument("--width", type=int, default=None)
     p.add_argument("--height", type=int, default=None)
     p.add_argument("--domain", default="id", help="twin: scene domain (id, distractors, lighting, ood)")
@@ -207,13 +215,16 @@ def main(argv: list[str] | None = None) -> None:
         from afa.robots.twin import make_twin
 
         size = {k: v for k, v in (("height", a.height), ("width", a.width)) if v}
-        robot = make_twin(a.domain, a.seed, a.rollout, cameras=(runner.camera,), **size)
+        robot = make_twin(a.domain, a.seed, a.rollout, cameras=runner.cameras, **size)
         steps, pace = a.steps or 60, {"sleep": lambda _s: None, "clock": lambda: 0.0}  # simulated time
     else:
         if not a.port:
             raise SystemExit("--port is required with --robot so101 (the follower's serial port)")
-        index: int | str = int(a.camera_index) if a.camera_index.isdigit() else a.camera_index
-        robot = make_so101(a.port, runner.camera, index, a.width, a.height, runner.fps, a.robot_id)
+        indices = [int(i) if i.isdigit() else i for i in a.camera_index.split(",")]
+        if len(indices) != len(runner.cameras):
+            raise SystemExit(f"the policy sees cameras {list(runner.cameras)}: give one --camera-index each, "
+                             "comma-separated in that order")
+        robot = make_so101(a.port, dict(zip(runner.cameras, indices)), a.width, a.height, runner.fps, a.robot_id)
         steps, pace = a.steps, {}
     runner.check_robot(robot)
     log.info("running %s on %s at %d fps%s", a.policy, a.robot, runner.fps, " (dry run)" if a.dry_run else "")

@@ -3,7 +3,8 @@
 ``results/demos/{name}.h5`` holds the training episodes, ``results/demos/{name}-test.h5`` the held-out
 in-domain ones and ``results/demos/{name}-ood.h5`` the out-of-domain ones, so the ``features`` stage and
 training read a real dataset exactly as they read simulated demos. The layout is that of ``afa.sim.demos``:
-``images`` uint8 (N, H, W, 3) at the camera's own size (each PVR resizes to its input), ``proprio``
+``images`` uint8 (N, H, W, 3) at the camera's own size (each PVR resizes to its input; an entry of k cameras
+gives (N, H, k * W, 3), the views side by side in the entry's order, and the attribute ``views`` = k), ``proprio``
 float32 (N, P) from the state key, ``actions`` float32 (N, A) from the action key, ``episode`` (0-based
 within the file, in ascending LeRobot episode order) and ``step`` int32 (N,), ``episodes/offsets`` and
 ``episodes/source_index`` (the LeRobot episode indices), ``masks`` uint8 (N, H, W) only when the entry
@@ -106,9 +107,9 @@ def _read_frames(src: Any, ds: RealDataset, split: str, episodes: list[int], img
     local = {e: i for i, e in enumerate(episodes)}
     for i in tqdm(range(n), desc=f"import {ds.name}/{split}", unit="frame", disable=not progress):
         item = src[i]
-        img = _hwc_uint8(item[ds.camera])
+        img = np.concatenate([_hwc_uint8(item[key]) for key in ds.cameras], axis=1)  # the views side by side
         if img.shape != (H, W, 3):
-            raise ValueError(f"{ds.name}: frame {i} of {ds.camera!r} is {img.shape}, info.json says {(H, W, 3)}")
+            raise ValueError(f"{ds.name}: frame {i} of {list(ds.cameras)} is {img.shape}, info.json says {(H, W, 3)}")
         img_ds[i] = img
         proprio[i] = np.asarray(item[ds.state_key], dtype=np.float32)
         actions[i] = np.asarray(item[ds.action_key], dtype=np.float32)
@@ -137,7 +138,8 @@ def _split_attrs(ds: RealDataset, split: str, episodes: list[int], facts: dict[s
         "task": ds.name,
         "source": "lerobot",
         "split": split,
-        "camera": ds.camera,
+        "camera": ",".join(ds.cameras),
+        "views": len(ds.cameras),
         "image_size": np.asarray([H, W], np.int64),
         "n_episodes": len(episodes),
         "fps": facts["fps"],

@@ -45,7 +45,8 @@ class RealDataset:
         name: the pipeline's name for it (wildcard, folder and file name: letters, digits, '_' and '.').
         root: local folder of the dataset; None means LeRobot's cache folder of ``repo_id``.
         repo_id: the dataset's id (``user/name``); needed when ``root`` is not given.
-        camera: the image feature the policy sees, e.g. ``observation.images.front``.
+        camera: the image feature the policy sees, e.g. ``observation.images.front``; or a list of several
+            (the paper's two views), imported side by side and encoded view by view (``afa.pvr.views``).
         state_key, action_key: proprioception and action features (1-D float vectors).
         train_episodes, test_episodes, ood_episodes: LeRobot episode indices of each split (disjoint).
         fps: the frame rate the entry expects (None: take the dataset's).
@@ -53,7 +54,7 @@ class RealDataset:
     """
 
     name: str
-    camera: str
+    camera: str | tuple[str, ...]
     train_episodes: tuple[int, ...]
     test_episodes: tuple[int, ...] = ()
     ood_episodes: tuple[int, ...] = ()
@@ -71,6 +72,13 @@ class RealDataset:
                 f"real_datasets: name {self.name!r} is invalid; use letters, digits, '_' and '.' "
                 "(it becomes a file name, and '-' separates the split)"
             )
+        if isinstance(self.camera, list | tuple):
+            cams = tuple(self.camera)
+            if not cams or not all(isinstance(c, str) and c for c in cams) or len(set(cams)) != len(cams):
+                raise RealDatasetError(f"{where}: camera must be an image key or a list of distinct ones, got {cams}")
+            object.__setattr__(self, "camera", cams[0] if len(cams) == 1 else cams)
+        if self.masks and len(self.cameras) > 1:
+            raise RealDatasetError(f"{where}: masks are of one camera; with cameras {list(self.cameras)} set masks: false")
         if not self.root and not self.repo_id:
             raise RealDatasetError(f"{where}: give 'root' (a local folder) or 'repo_id' (LeRobot's cache of it)")
         for split in SPLITS:
@@ -98,6 +106,11 @@ class RealDataset:
         return cls(**d)
 
     @property
+    def cameras(self) -> tuple[str, ...]:
+        """The camera keys, in the order their views are placed side by side."""
+        return (self.camera,) if isinstance(self.camera, str) else tuple(self.camera)
+
+    @property
     def path(self) -> Path:
         """The dataset's local folder."""
         if self.root:
@@ -120,6 +133,7 @@ class RealDataset:
 
     def to_dict(self) -> dict[str, Any]:
         d = asdict(self)
+        d["camera"] = self.camera if isinstance(self.camera, str) else list(self.camera)
         for split in SPLITS:
             d[f"{split}_episodes"] = list(d[f"{split}_episodes"])
         return d
@@ -168,20 +182,30 @@ def _vector_feature(ds: RealDataset, feats: Mapping[str, Any], key: str, role: s
         )
 
 
-def _camera_shape(ds: RealDataset, where: str, cam: Mapping[str, Any], fps: Any) -> list[int]:
+def _camera_shape(key: str, where: str, cam: Mapping[str, Any], fps: Any) -> list[int]:
     """The camera's (H, W, 3), after checking its fps and that it is RGB; (C, H, W) metadata is transposed."""
     cam_fps = (cam.get("info") or {}).get("video.fps")
     if cam_fps is not None and int(round(float(cam_fps))) != fps:
-        raise RealDatasetError(f"{where}: camera {ds.camera!r} is at {cam_fps} fps but the dataset at {fps} fps")
+        raise RealDatasetError(f"{where}: camera {key!r} is at {cam_fps} fps but the dataset at {fps} fps")
     shape = list(cam.get("shape", ()))
     names = list(cam.get("names") or [])
     if len(shape) != 3:
-        raise RealDatasetError(f"{where}: camera {ds.camera!r} has shape {shape}; expected (height, width, 3)")
+        raise RealDatasetError(f"{where}: camera {key!r} has shape {shape}; expected (height, width, 3)")
     if names[:1] == ["channels"] or shape[0] == 3 and shape[-1] != 3:
         shape = [shape[1], shape[2], shape[0]]
     if shape[-1] != 3:
-        raise RealDatasetError(f"{where}: camera {ds.camera!r} has {shape[-1]} channels; the PVRs take RGB")
+        raise RealDatasetError(f"{where}: camera {key!r} has {shape[-1]} channels; the PVRs take RGB")
     return shape
+
+
+def _frame_shape(ds: RealDataset, where: str, feats: Mapping[str, Any], fps: Any) -> list[int]:
+    """The imported frame's (H, W, 3): the camera's, or k cameras of one size side by side (H, k * W, 3)."""
+    shapes = {key: _camera_shape(key, where, feats[key], fps) for key in ds.cameras}
+    if len({tuple(v) for v in shapes.values()}) > 1:
+        raise RealDatasetError(f"{where}: the cameras placed side by side must have one size, got {shapes}; "
+                               "record them at one resolution or list one camera")
+    h, w, c = next(iter(shapes.values()))
+    return [h, w * len(shapes), c]
 
 
 def _split_lengths(ds: RealDataset, where: str, lengths: Mapping[int, int]) -> dict[str, dict[int, int]]:
@@ -221,7 +245,8 @@ def check_source(ds: RealDataset) -> dict[str, Any]:
     not have, episodes of zero length, and ``masks: true`` without the masks file.
 
     Returns:
-        dict: fps, camera, image_shape (H, W, 3), state_names, action_names, state_dim, action_dim,
+        dict: fps, camera, cameras (the list), views (their number), image_shape (H, W, 3) of the imported
+        frame (H, k * W, 3 for k cameras side by side), state_names, action_names, state_dim, action_dim,
         episode_lengths of the listed episodes per split, robot_type, codebase_version.
     """
     info = source_info(ds)
@@ -234,21 +259,24 @@ def check_source(ds: RealDataset) -> dict[str, Any]:
         )
     feats = info.get("features", {})
     cameras = sorted(k for k, v in feats.items() if v.get("dtype") in ("video", "image"))
-    if ds.camera not in cameras:
-        raise RealDatasetError(f"{where}: camera {ds.camera!r} is not in the dataset; its cameras are {cameras}")
+    for key in ds.cameras:
+        if key not in cameras:
+            raise RealDatasetError(f"{where}: camera {key!r} is not in the dataset; its cameras are {cameras}")
     _vector_feature(ds, feats, ds.state_key, "state_key")
     _vector_feature(ds, feats, ds.action_key, "action_key")
     fps = info.get("fps")
     if ds.fps is not None and fps != ds.fps:
         raise RealDatasetError(f"{where}: the entry says fps {ds.fps} but the dataset was recorded at {fps} fps")
-    shape = _camera_shape(ds, where, feats[ds.camera], fps)
+    shape = _frame_shape(ds, where, feats, fps)
     per_split = _split_lengths(ds, where, info["episode_lengths"])
     if ds.masks and not (ds.path / MASKS_FILE).is_file():
         raise RealDatasetError(f"{where}: masks is true but {ds.path / MASKS_FILE} does not exist; set masks: false")
 
     return {
         "fps": int(fps),
-        "camera": ds.camera,
+        "camera": ds.to_dict()["camera"],
+        "cameras": list(ds.cameras),
+        "views": len(ds.cameras),
         "image_shape": [int(v) for v in shape],
         "state_key": ds.state_key,
         "action_key": ds.action_key,

@@ -39,7 +39,7 @@ def _rollout(runner: Any, domain: str, seed: int, rollout: int, max_steps: int, 
     from afa.robots.deploy import run_loop
     from afa.robots.twin import make_twin
 
-    robot = make_twin(domain, seed, rollout, cameras=(runner.camera,), height=size[0], width=size[1])
+    robot = make_twin(domain, seed, rollout, cameras=runner.cameras, height=size[0], width=size[1])
     robot.keep_frames = keep_frames
     runner.check_robot(robot)
     run_loop(robot, runner, runner.fps, max_steps, clock=lambda: 0.0, sleep=lambda _s: None, echo=log.info)

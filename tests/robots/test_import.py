@@ -35,6 +35,10 @@ def test_check_source_reports_the_dataset_facts(tiny_so101):
         ({"masks": True}, "masks is true but .*afa_masks.h5 does not exist"),
         ({"name": "tiny-so101"}, "name 'tiny-so101' is invalid"),
         ({"root": None}, "give 'root'"),
+        ({"camera": [CAMERA, CAMERA]}, "a list of distinct ones"),
+        ({"camera": []}, "a list of distinct ones"),
+        ({"camera": [CAMERA, "observation.images.wrist"]}, "camera 'observation.images.wrist' is not in the dataset"),
+        ({"camera": [CAMERA, "observation.images.wrist"], "masks": True}, "masks are of one camera"),
     ],
 )
 def test_bad_entries_are_refused_with_a_message_naming_them(tiny_so101, change, message):
@@ -61,6 +65,18 @@ def test_missing_dataset_and_zero_length_episode_and_camera_fps(tiny_so101, tmp_
     info_path.write_text(json.dumps(info))
     with pytest.raises(RealDatasetError, match="is at 30 fps but the dataset at 10 fps"):
         check_source(RealDataset.from_dict(entry(bad, train_episodes=[0])))
+    info["features"][CAMERA]["info"]["video.fps"] = 10
+    info["features"]["observation.images.wrist"] = {**info["features"][CAMERA], "shape": [24, 30, 3]}
+    info_path.write_text(json.dumps(info))
+    two = {"train_episodes": [0], "test_episodes": [], "camera": [CAMERA, "observation.images.wrist"]}
+    with pytest.raises(RealDatasetError, match="the cameras placed side by side must have one size"):
+        check_source(RealDataset.from_dict(entry(bad, **two)))
+    info["features"]["observation.images.wrist"]["shape"] = [24, 32, 3]
+    info_path.write_text(json.dumps(info))
+    facts = check_source(RealDataset.from_dict(entry(bad, **two)))
+    assert facts["image_shape"] == [24, 64, 3] and facts["views"] == 2 and facts["camera"] == facts["cameras"]
+    one = check_source(RealDataset.from_dict(entry(bad, **{**two, "camera": [CAMERA]})))
+    assert one["camera"] == CAMERA and one["views"] == 1
     with pytest.raises(RealDatasetError, match="used more than once"):
         parse_real_datasets([entry(tiny_so101), entry(tiny_so101)])
 

@@ -146,7 +146,7 @@ class RecordedSO101:
 def test_deploy_loop_drives_a_robot_interface(trained, tiny_so101):
     _, _, paths, policies = trained
     runner = PolicyRunner.load(str(policies["afa"][0]), max_step=5.0)
-    assert runner.camera == "front" and runner.fps == 10
+    assert runner.cameras == ("front",) and runner.fps == 10
     robot = RecordedSO101(tiny_so101, episode=3)
     runner.check_robot(robot)
     sleeps, clock = [], iter(np.arange(0, 100, 0.01))

@@ -65,7 +65,7 @@ def test_deploy_loop_drives_the_twin_closed_loop(twin_run):
 
     _, _, _, _, policies = twin_run
     runner = PolicyRunner.load(str(policies["afa"]))
-    robot = make_twin("ood", 0, 0, cameras=(runner.camera,), height=H, width=W)
+    robot = make_twin("ood", 0, 0, cameras=runner.cameras, height=H, width=W)
     runner.check_robot(robot)
     start = robot.observation_features
     assert "top" in start and "wrist" not in start
@@ -123,3 +123,46 @@ def test_attention_figure_on_the_twin_scenes(twin_run, tmp_path):
     assert "PVR+AFA" in rows["afa"][0] and "PVR\n" in rows["global"][0]
     plot_attention_real(list(policies.values()), splits, tmp_path / "fig.pdf", frames_per_split=2, frames="twin")
     assert (tmp_path / "fig.pdf").read_bytes()[:4] == b"%PDF"
+
+
+def test_both_cameras_side_by_side_from_import_to_the_deploy_loop(twin_run):
+    """``twin.camera: both``: the importer places the views side by side, the cache is the joined grid, the
+    policy trains on it and the deploy loop feeds it both of the twin's cameras in the same order."""
+    import h5py
+
+    from afa.io import features as features_file
+    from afa.policy.train import TrainConfig
+    from afa.robots.importer import import_split
+    from afa.robots.twin import make_twin
+    from afa.sim.so101.scenes import write_scene_frames
+
+    root, ds, _, paths, _ = twin_run
+    both = RealDataset.from_dict({**ds.to_dict(), "name": "so101_twin_both", "masks": False,
+                                  "camera": ["observation.images.top", "observation.images.wrist"]})
+    wrist = RealDataset.from_dict({**ds.to_dict(), "name": "so101_twin_wrist", "masks": False,
+                                   "camera": "observation.images.wrist"})
+    facts = check_source(both)
+    assert facts["image_shape"] == [H, 2 * W, 3] and facts["views"] == 2
+    import_split(wrist, "train", root / "wrist.h5", progress=False)
+    cfg = TrainConfig(steps=5, batch_size=8, lr=3e-3, warmup_steps=1, hidden=(16,), eval_every=5, device="cpu")
+    both_paths, trained = import_features_train(both, root / "both", PVR, cfg, poolings=("afa",))
+    demos, feats = both_paths["train"]
+    with h5py.File(demos) as f, h5py.File(paths["train"][0]) as t, h5py.File(root / "wrist.h5") as w:
+        assert f.attrs["views"] == 2
+        assert np.array_equal(f["images"][:], np.concatenate([t["images"][:], w["images"][:]], axis=2))
+    pvr_grid = features_file.read_header(paths["train"][1]).grid
+    assert tuple(features_file.read_header(feats).grid) == (pvr_grid[0], 2 * pvr_grid[1])
+    scene = root / "scene-both.h5"
+    write_scene_frames(scene, "id", 0, 2, H, W, camera="both")
+    with h5py.File(scene) as f:
+        assert f["images"].shape[1:] == (H, 2 * W, 3) and f.attrs["views"] == 2
+
+    runner = PolicyRunner.load(str(trained["afa"][0]))
+    assert runner.cameras == ("top", "wrist") and runner.pvr.grid == (pvr_grid[0], 2 * pvr_grid[1])
+    robot = make_twin("id", 0, 0, cameras=runner.cameras, height=H, width=W)
+    assert {"top", "wrist"} <= set(robot.observation_features)
+    actions = run_loop(robot, runner, runner.fps, 3, clock=lambda: 0.0, sleep=lambda _s: None)
+    assert len(actions) == 3 and robot.result["steps"] == 3
+    with pytest.raises(ValueError, match="every camera the size of 'top'"):
+        runner({"top": np.zeros((H, W, 3), np.uint8), "wrist": np.zeros((H, W + 2, 3), np.uint8),
+                **{f"{j}.pos": 0.0 for j in JOINTS}})

@@ -381,13 +381,21 @@ TWIN_SPLIT_RE = f"{TWIN_NAME}(-test)?"
 TWIN_SCENES_RE = f"{TWIN_NAME}-scenes-(id|distractors|lighting|ood)"
 
 
+def twin_camera_keys():
+    """The dataset key of twin.camera, or for ``both`` the two keys in the order of their views side by side
+    (afa.sim.so101.record.VIEWS)."""
+    if TWIN["camera"] == "both":
+        return ["observation.images.top", "observation.images.wrist"]
+    return f"observation.images.{TWIN['camera']}"
+
+
 def twin_entry():
     """The real_datasets-style entry of the twin's recording (built at job time: it does not exist yet)."""
     n, held = TWIN["demos"], TWIN["test_demos"]
     return {
         "name": TWIN_NAME,
         "root": "results/twin/so101_twin",
-        "camera": f"observation.images.{TWIN['camera']}",
+        "camera": twin_camera_keys(),
         "fps": 10,
         "masks": TWIN["camera"] == "top",
         "train_episodes": list(range(n - held)),

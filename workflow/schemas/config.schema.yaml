@@ -215,7 +215,7 @@ properties:
         name: {description: "Pipeline name (file and folder name): letters, digits, '_' and '.'.", type: string, pattern: "^[A-Za-z0-9][A-Za-z0-9_.]*$"}
         root: {description: Local folder of the dataset (holds meta/info.json); null uses LeRobot's cache of repo_id., type: [string, "null"], default: null}
         repo_id: {description: "Dataset id (user/name), opened from $HF_LEROBOT_HOME/<repo_id> when root is null.", type: [string, "null"], default: null}
-        camera: {description: "Image feature the policy sees, e.g. observation.images.front.", type: string}
+        camera: {description: "Image feature the policy sees, e.g. observation.images.front; or a list of several, placed side by side and each encoded on its own (afa.pvr.views).", oneOf: [{type: string}, {type: array, items: {type: string}, minItems: 1}]}
         state_key: {description: Proprioception feature (1-D float)., type: string, default: observation.state}
         action_key: {description: Action feature (1-D float; joint targets on an SO-101)., type: string, default: action}
         fps: {description: Frame rate the entry expects; null takes the dataset's., type: [integer, "null"], minimum: 1, default: null}
@@ -263,7 +263,7 @@ properties:
       demos: {description: "Expert demonstrations recorded (the paper: 60, without distractors).", type: integer, minimum: 1, default: 60}
       test_demos: {description: Of those, the last ones held out of training (offline action error only)., type: integer, minimum: 0, default: 0}
       image_size: {description: "Both cameras' frame size [height, width] (the PVR resizes to its input).", type: array, items: {type: integer, minimum: 16}, minItems: 2, maxItems: 2, default: [224, 224]}
-      camera: {description: "The camera the policies see: top (the paper's top-down view) or wrist.", type: string, enum: [top, wrist], default: top}
+      camera: {description: "The cameras the policies see: top (the paper's top-down view), wrist, or both (the paper's two views: side by side, each encoded by the PVR on its own, the two token grids one token set; docs/paper-protocol.md).", type: string, enum: [top, wrist, both], default: top}
       poolings: {description: "Poolings compared (Table II: the PVR's own feature, global, against afa).", type: array, items: {type: string}, default: [global, afa]}
       domains: {description: "Evaluation domains: id, distractors, lighting, ood (distractors + lighting).", type: array, items: {type: string, enum: [id, distractors, lighting, ood]}, default: [id, ood]}
       rollouts: {description: Closed-loop rollouts per (policy seed, domain) (the paper: 20)., type: integer, minimum: 1, default: 20}

@@ -26,11 +26,13 @@ from afa.core.utils import stable_hash
 from afa.io import atomic_path
 from afa.sim.so101.assets import JOINTS
 
-__all__ = ["TASK", "CAMERA_KEYS", "DEMO_SEED", "run_expert", "record_demos", "expert_success"]
+__all__ = ["TASK", "CAMERA_KEYS", "VIEWS", "DEMO_SEED", "run_expert", "record_demos", "expert_success"]
 
 log = logging.getLogger("afa.sim.so101")
 TASK = "pick up the blue box and place it in the tin can"
 CAMERA_KEYS = {"top": "observation.images.top", "wrist": "observation.images.wrist"}
+#: ``twin.camera`` -> the cameras a policy sees, in the order their views are placed side by side.
+VIEWS = {"top": ("top",), "wrist": ("wrist",), "both": ("top", "wrist")}
 #: The seed of the demonstrations' layouts (evaluation rollouts use the policies' seeds 0, 1, ...).
 DEMO_SEED = 1000
 SETTLE_STEPS = 3

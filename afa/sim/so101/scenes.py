@@ -21,18 +21,21 @@ __all__ = ["scene_frames", "write_scene_frames"]
 def scene_frames(domain: str, seed: int, rollout: int, n_frames: int, height: int, width: int,
                  camera: str = "top", max_steps: int = 80) -> dict[str, np.ndarray]:
     """``n_frames`` evenly spaced frames of the expert's episode in the scene (domain, seed, rollout):
-    ``images`` uint8 (n, H, W, 3), ``proprio`` (n, 6) joint positions, ``actions`` (n, 6) the expert's
+    ``images`` uint8 (n, H, W, 3) of ``camera`` (``top``, ``wrist``, or ``both``: (n, H, 2 W, 3), the views
+    side by side as the importer places them), ``proprio`` (n, 6) joint positions, ``actions`` (n, 6) the expert's
     targets, ``step`` (n,) their control steps; and ``score``, the expert's score in that scene."""
     from afa.sim.so101.env import TwinSim
     from afa.sim.so101.layout import sample_layout
-    from afa.sim.so101.record import run_expert
+    from afa.sim.so101.record import VIEWS, run_expert
 
     if n_frames < 1:
         raise ValueError(f"n_frames must be >= 1, got {n_frames}")
     seen: list[tuple[np.ndarray, np.ndarray, np.ndarray]] = []
+    views = VIEWS[camera]
 
     def grab(s: Any, action: np.ndarray) -> None:
-        seen.append((s.render(camera), s.joints.astype(np.float32), np.asarray(action, np.float32)))
+        image = np.concatenate([s.render(c) for c in views], axis=1)
+        seen.append((image, s.joints.astype(np.float32), np.asarray(action, np.float32)))
 
     sim = TwinSim(height, width)
     try:
@@ -52,16 +55,17 @@ def write_scene_frames(out_path: str | os.PathLike, domain: str, seed: int, n_fr
     import afa
     from afa.io import atomic_path
     from afa.io import demos as demos_file
-    from afa.sim.so101.record import CAMERA_KEYS
+    from afa.sim.so101.record import CAMERA_KEYS, VIEWS
 
     fr = scene_frames(domain, seed, 0, n_frames, height, width, camera)
-    n = len(fr["images"])
+    n, k = len(fr["images"]), len(VIEWS[camera])
     with atomic_path(out_path) as tmp, h5py.File(tmp, "w") as f:
-        img, _ = demos_file.create_image_datasets(f, n, (height, width), masks=False)
+        img, _ = demos_file.create_image_datasets(f, n, (height, k * width), masks=False)
         img[...] = fr["images"]
         demos_file.write_frame_arrays(f, fr["proprio"], fr["actions"], np.zeros(n, np.int32), fr["step"])
-        f.attrs.update({"task": task, "source": "twin_scenes", "split": domain, "camera": CAMERA_KEYS[camera],
-                        "image_size": np.asarray([height, width], np.int64), "n_episodes": 1,
+        f.attrs.update({"task": task, "source": "twin_scenes", "split": domain,
+                        "camera": ",".join(CAMERA_KEYS[c] for c in VIEWS[camera]), "views": k,
+                        "image_size": np.asarray([height, k * width], np.int64), "n_episodes": 1,
                         "scene": json.dumps({"domain": domain, "seed": seed, "rollout": 0}),
                         "afa_version": afa.__version__})
     return {"domain": domain, "frames": n, "expert_score": fr["score"]}
