@@ -100,11 +100,12 @@ def pooling_code_hash(script):
     """Per-pooling hash for jobs of one pooling: its own module plus the shared code, not other poolings'."""
 
     def _hash(wildcards):
-        key = (script, pooling_facts(wildcards.pooling).module)
-        if (
-            key not in _POOLING_HASHES
-        ):  # once per (script, pooling): the code does not change mid-run
-            _POOLING_HASHES[key] = _code_hash(_script(script), pooling_module=key[1])
+        key = (script, wildcards.pooling)  # once per (script, pooling), not per job
+        if key not in _POOLING_HASHES:
+            pooling_module = pooling_facts(wildcards.pooling).module
+            _POOLING_HASHES[key] = _code_hash(
+                _script(script), pooling_module=pooling_module
+            )
         return _POOLING_HASHES[key]
 
     return _hash
