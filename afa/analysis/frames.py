@@ -41,7 +41,10 @@ def _scene(domain: str, task: str, r: int) -> Any:
 
 
 def _record_rollout(env: Any, rec: dict[str, list[Any]], domain: str, r: int, k: int, max_steps: int) -> None:
-    """Run the expert for ``max_steps`` in rollout ``r`` of ``domain``, keeping ``k`` evenly spaced frames."""
+    """Run the expert in rollout ``r`` of ``domain``, keeping ``k`` frames evenly spaced over ``max_steps``.
+
+    The expert stops at the last kept frame: the steps after it would render frames that nothing keeps.
+    """
     split = "train" if domain == "demo" else "eval"
     env.reset(split, r)
     scene = None if domain in ("demo", "id") else _scene(domain, env.cfg.task, r)
@@ -50,8 +53,9 @@ def _record_rollout(env: Any, rec: dict[str, list[Any]], domain: str, r: int, k:
     scene_json = "{}" if scene is None else json.dumps(scene.to_dict(), sort_keys=True, default=str)
     take = set(np.unique(np.linspace(0, max_steps - 1, k).round().astype(int)).tolist())
     solved = False
+    last = max(take)  # no frame is kept after it: the expert stops there
     try:
-        for t in range(max_steps):
+        for t in range(last + 1):
             if t in take:
                 image, mask, dmask = env.render_with_masks()  # dmask: distractor pixels (label 0 in mask)
                 px = env.object_pixel()
@@ -61,8 +65,9 @@ def _record_rollout(env: Any, rec: dict[str, list[Any]], domain: str, r: int, k:
                 for key, v in zip(_FIELDS, (image, mask, dmask, env.proprio(), domain, split, r, t, solved, px,
                                         scene_json)):
                     rec[key].append(v)
-            _, ok = env.step(env.expert_action())
-            solved = solved or ok
+            if t < last:
+                _, ok = env.step(env.expert_action())
+                solved = solved or ok
     finally:
         if scene is not None:
             env.restore_scene()

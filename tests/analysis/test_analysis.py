@@ -537,3 +537,28 @@ def test_make_analysis_frames_from_the_simulator(tmp_path):
     # lighting changes the image, not the layout or the masks
     assert not np.array_equal(fr["images"][2], fr["images"][4])
     np.testing.assert_array_equal(fr["masks"][2], fr["masks"][4])
+
+
+def test_analysis_frames_equal_a_full_length_expert_replay(tmp_path):
+    """The expert stops at the last kept frame: the frames, steps and solved flags are those of an expert
+    replayed for all max_steps with a frame rendered at every step (an independent loop)."""
+    from afa.analysis.frames import make_analysis_frames
+    from afa.sim.metaworld import EnvConfig, VisuomotorEnv
+
+    cfg = EnvConfig("button-press-wall-v3", image_size=48, shadows=False)
+    out = tmp_path / "f.h5"
+    make_analysis_frames(cfg, ["id"], 2, out, n_rollouts=1, max_steps=40)
+    fr = load_frames(out)
+    assert list(fr["step"]) == [0, 39, 0, 39]
+    want_images, want_solved = [], []
+    with VisuomotorEnv(cfg, masks=True) as env:
+        for split in ("train", "eval"):
+            obs, solved = env.reset(split, 0), False
+            for t in range(40):
+                if t in (0, 39):
+                    want_images.append(obs.image)
+                    want_solved.append(solved)
+                obs, ok = env.step(env.expert_action())
+                solved = solved or ok
+    np.testing.assert_array_equal(fr["images"], np.stack(want_images))
+    assert list(fr["solved"]) == want_solved
