@@ -17,6 +17,8 @@ from __future__ import annotations
 
 import ast
 import hashlib
+import json
+import os
 from functools import cache
 from pathlib import Path
 
@@ -156,8 +158,19 @@ def code_hash(script: str | Path, pooling_module: str | None = None, root: Path 
         16 hex digits; equal whenever the code differs only in comments, formatting or docstrings.
     """
     folder = Path(root).resolve() if root is not None else package_dir()
-    stamp = tuple((str(f), f.stat().st_mtime_ns, f.stat().st_size) for f in sorted(folder.rglob("*.py")))
-    graph = _graph(str(folder), stamp)  # parsed once per state of the files, re-parsed after an edit
+    files = sorted(folder.rglob("*.py"))
+    stamp = tuple((str(f), *_stat_key(f)) for f in files)
+    key = hashlib.sha256(json.dumps([str(Path(script).resolve()), _stat_key(Path(script)), pooling_module, stamp,
+                                     _stat_key(Path(__file__))]).encode()).hexdigest()  # fmt: skip
+    cached = _disk_cache().get(key)
+    if cached is not None:
+        return cached
+    value = _compute(script, pooling_module, _graph(str(folder), stamp))
+    _store(key, value)
+    return value
+
+
+def _compute(script: str | Path, pooling_module: str | None, graph: CodeGraph) -> str:
     digest = hashlib.sha256(normalized_code(Path(script)).encode())
     for mod in sorted(graph.job_modules(Path(script), pooling_module)):
         digest.update(f"\0{mod}\0".encode())
@@ -167,4 +180,59 @@ def code_hash(script: str | Path, pooling_module: str | None = None, root: Path 
 
 @cache
 def _graph(root: str, stamp: tuple) -> CodeGraph:
-    return CodeGraph(Path(root))
+    return CodeGraph(Path(root))  # parsed once per state of the files, re-parsed after an edit
+
+
+# The hashes already computed, on disk: every parse of the workflow (a dry run, each cluster job's own
+# Snakemake) would otherwise parse every afa module again. An entry is keyed by the script and the state of
+# every file (this one's too): (inode, size, mtime, ctime) like git's index, so an edit always misses, even one that keeps the
+# size and puts the mtime back (the ctime cannot be put back). A missing, broken or unwritable cache file only
+# costs the parse.
+CACHE_ENTRIES = 2000
+
+
+def _stat_key(path: Path) -> tuple[int, int, int, int]:
+    st = path.stat()
+    return st.st_ino, st.st_size, st.st_mtime_ns, st.st_ctime_ns
+
+
+def cache_file() -> Path:
+    """``$AFA_CODEHASH_CACHE``, else ``$XDG_CACHE_HOME/afa/codehash.json`` (``~/.cache`` by default)."""
+    if os.environ.get("AFA_CODEHASH_CACHE"):
+        return Path(os.environ["AFA_CODEHASH_CACHE"])
+    base = os.environ.get("XDG_CACHE_HOME") or os.path.join(os.path.expanduser("~"), ".cache")
+    return Path(base) / "afa" / "codehash.json"
+
+
+_LOADED: dict[str, dict[str, str]] = {}
+
+
+def _disk_cache() -> dict[str, str]:
+    path = str(cache_file())
+    if path not in _LOADED:
+        try:
+            entries = json.loads(Path(path).read_text())
+            _LOADED[path] = entries if isinstance(entries, dict) else {}
+        except (OSError, ValueError):
+            _LOADED[path] = {}
+    return _LOADED[path]
+
+
+def _store(key: str, value: str) -> None:
+    """Add an entry and write the file whole under a temporary name, then rename it (concurrent parses
+    may each lose the other's new entries, never read half a file)."""
+    entries = _disk_cache()
+    entries[key] = value
+    while len(entries) > CACHE_ENTRIES:
+        entries.pop(next(iter(entries)))  # the oldest first
+    path = cache_file()
+    tmp = path.with_name(f"{path.name}.{os.getpid()}.tmp")
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        tmp.write_text(json.dumps(entries))
+        os.replace(tmp, path)
+    except OSError:
+        try:
+            tmp.unlink(missing_ok=True)
+        except OSError:
+            pass

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 import shutil
 from pathlib import Path
 
@@ -45,3 +46,39 @@ def test_hash_ignores_comments_formatting_and_docstrings_but_not_code(tmp_path):
     target.write_text(text)
     (pkg / "policy" / "train.py").write_text((pkg / "policy" / "train.py").read_text() + "\nCHANGED = 1\n")
     assert code_hash(script, root=pkg) == before
+
+
+def test_the_disk_cache_gives_the_computed_hash_and_misses_after_any_edit(tmp_path, monkeypatch):
+    """A cached hash is the one computed without the cache; an edit that keeps the size and puts the mtime
+    back still misses (the key holds the ctime); a broken or unwritable cache file only costs the parse."""
+    import os
+
+    from afa.core import codehash
+
+    pkg, scripts = _copy(tmp_path)
+    script = scripts / "evaluate.py"
+    cache = tmp_path / "cache" / "codehash.json"
+    monkeypatch.setenv("AFA_CODEHASH_CACHE", str(cache))
+    codehash._LOADED.clear()
+    graph = CodeGraph(pkg)
+    first = code_hash(script, root=pkg)
+    assert first == codehash._compute(script, None, graph) and cache.is_file()
+    codehash._LOADED.clear()  # a new process: read back from the file
+    assert code_hash(script, root=pkg) == first and len(json.loads(cache.read_text())) == 1
+    target = pkg / "evaluation" / "evaluate.py"
+    text, st = target.read_text(), target.stat()
+    edited = text.replace("steps/s", "steps/S", 1)
+    assert edited != text and len(edited) == len(text)
+    target.write_text(edited)
+    os.utime(target, ns=(st.st_atime_ns, st.st_mtime_ns))
+    assert target.stat().st_mtime_ns == st.st_mtime_ns and target.stat().st_size == st.st_size
+    second = code_hash(script, root=pkg)
+    assert second != first and second == codehash._compute(script, None, CodeGraph(pkg))
+    cache.write_text("{half a fi")
+    codehash._LOADED.clear()
+    assert code_hash(script, root=pkg) == second
+    monkeypatch.setenv("AFA_CODEHASH_CACHE", str(tmp_path / "a-file" / "codehash.json"))
+    (tmp_path / "a-file").write_text("not a folder")
+    codehash._LOADED.clear()
+    assert code_hash(script, root=pkg) == second
+    assert not list(tmp_path.rglob("*.tmp"))
