@@ -6,7 +6,7 @@ SLURM tests compare their runs with it. The suite runs in two pytest-xdist worke
 test file per worker at a time, the longest files first (``pytest_collection_modifyitems``); the workers
 share one tiny run through a file lock, so it runs once per session whichever worker asks first. Each
 session gets its own folder, so concurrent test runs of other people do not collide. The terminal summary
-ends with the peak memory of every pytest process.
+ends with the peak memory of every pytest process and the tests that raised it most.
 """
 
 from __future__ import annotations
@@ -90,10 +90,26 @@ def _peak_rss_mb() -> float:
     return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024  # ru_maxrss is in KiB on Linux
 
 
+_RAISED: list[tuple[float, str]] = []  # (peak after the test in MB, test id) where a test raised the peak
+
+
+@pytest.hookimpl(wrapper=True)
+def pytest_runtest_protocol(item, nextitem):
+    before = _peak_rss_mb()
+    try:
+        return (yield)
+    finally:
+        after = _peak_rss_mb()
+        if after > before + 64:  # the tests that raised this process's peak memory by more than 64 MB
+            _RAISED.append((after, item.nodeid))
+
+
 def pytest_sessionfinish(session):
     workeroutput = getattr(session.config, "workeroutput", None)
-    if workeroutput is not None:  # an xdist worker: its peak goes back to the controller
+    # an xdist worker: its peak and the tests that raised it go back to the controller
+    if workeroutput is not None:
         workeroutput["peak_rss_mb"] = _peak_rss_mb()
+        workeroutput["raised_peak"] = sorted(_RAISED, reverse=True)[:3]
 
 
 _PEAKS: dict[str, float] = {}
@@ -101,9 +117,10 @@ _PEAKS: dict[str, float] = {}
 
 @pytest.hookimpl(optionalhook=True)
 def pytest_testnodedown(node, error):
-    peak = getattr(node, "workeroutput", {}).get("peak_rss_mb")
-    if peak is not None:
-        _PEAKS[node.gateway.id] = peak
+    out = getattr(node, "workeroutput", {})
+    if out.get("peak_rss_mb") is not None:
+        _PEAKS[node.gateway.id] = out["peak_rss_mb"]
+        _RAISED.extend((mb, f"{node.gateway.id} {test}") for mb, test in out.get("raised_peak", []))
 
 
 def pytest_terminal_summary(terminalreporter):
@@ -112,3 +129,5 @@ def pytest_terminal_summary(terminalreporter):
         "peak memory (RSS) per pytest process: "
         + ", ".join(f"{k} {v / 1024:.2f} GiB" for k, v in sorted(peaks.items()))
     )
+    for mb, test in sorted(_RAISED, reverse=True)[:3]:  # where each process's peak was reached
+        terminalreporter.write_line(f"  peak raised to {mb / 1024:.2f} GiB by {test}")
