@@ -11,6 +11,8 @@ ends with the peak memory of every pytest process and the tests that raised it m
 
 from __future__ import annotations
 
+import ctypes
+import gc
 import json
 import os
 import resource
@@ -84,6 +86,18 @@ def pytest_collection_modifyitems(config, items):
         ranks[first_user] = 1  # starts the tiny run at once, beside the SLURM file
     ranked = [by_file[f] for f in sorted(by_file, key=lambda f: ranks[f])]  # stable within a rank
     items[:] = [item for group in ranked for item in group]
+
+
+@pytest.fixture(autouse=True, scope="module")
+def _release_memory_after_each_file():
+    """After each test file, collect garbage and hand the heap's free pages back to the system (glibc's
+    malloc_trim): the models a file built would otherwise stay in the worker's memory for the next files."""
+    yield
+    gc.collect()
+    try:
+        ctypes.CDLL(None).malloc_trim(0)
+    except (OSError, AttributeError):  # not glibc
+        pass
 
 
 def _peak_rss_mb() -> float:
