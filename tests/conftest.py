@@ -11,8 +11,6 @@ ends with the peak memory of every pytest process and the tests that raised it m
 
 from __future__ import annotations
 
-import ctypes
-import gc
 import json
 import os
 import resource
@@ -88,18 +86,6 @@ def pytest_collection_modifyitems(config, items):
     items[:] = [item for group in ranked for item in group]
 
 
-@pytest.fixture(autouse=True, scope="module")
-def _release_memory_after_each_file():
-    """After each test file, collect garbage and hand the heap's free pages back to the system (glibc's
-    malloc_trim): the models a file built would otherwise stay in the worker's memory for the next files."""
-    yield
-    gc.collect()
-    try:
-        ctypes.CDLL(None).malloc_trim(0)
-    except (OSError, AttributeError):  # not glibc
-        pass
-
-
 def _peak_rss_mb() -> float:
     return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024  # ru_maxrss is in KiB on Linux
 
@@ -143,5 +129,5 @@ def pytest_terminal_summary(terminalreporter):
         "peak memory (RSS) per pytest process: "
         + ", ".join(f"{k} {v / 1024:.2f} GiB" for k, v in sorted(peaks.items()))
     )
-    for mb, test in sorted(_RAISED, reverse=True)[:3]:  # where each process's peak was reached
+    for mb, test in sorted(_RAISED, reverse=True)[:3]:  # the three highest, over every process
         terminalreporter.write_line(f"  peak raised to {mb / 1024:.2f} GiB by {test}")

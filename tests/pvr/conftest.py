@@ -45,18 +45,9 @@ def _names():
     return list_pvrs()
 
 
-@pytest.fixture(autouse=True, scope="module")
-def _forget_architectures_after_each_file():
-    """The builds are kept for one test file only: a ViT-L kept for the next file holds ~1.2 GB of the worker
-    while that file builds its own (peak 4.07 GiB for tests/pvr in one process)."""
-    yield
-    _architecture.cache_clear()
-    gc.collect()
-
-
 @pytest.fixture
 def built():
-    """``built(name)``: the entry's PVR with random weights (its architecture built once per test file).
+    """``built(name)``: the entry's PVR with random weights (its architecture built once per session).
 
     The test's copies are collected when it ends: a wrapped PVR is a reference cycle, which would otherwise
     wait for the next full collection (five ViT-B copies, 1.6 GB, outlived their tests)."""
