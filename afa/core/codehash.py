@@ -185,9 +185,9 @@ def _graph(root: str, stamp: tuple) -> CodeGraph:
 
 # The hashes already computed, on disk: every parse of the workflow (a dry run, each cluster job's own
 # Snakemake) would otherwise parse every afa module again. An entry is keyed by the script and the state of
-# every file (this one's too): (inode, size, mtime, ctime) like git's index, so an edit always misses, even one that keeps the
-# size and puts the mtime back (the ctime cannot be put back). A missing, broken or unwritable cache file only
-# costs the parse.
+# every file, this one's too: (inode, size, mtime, ctime) like git's index, so an edit always misses, even one
+# that keeps the size and puts the mtime back (the ctime cannot be put back). A missing, broken or unwritable
+# cache file only costs the parse.
 CACHE_ENTRIES = 2000
 
 
