@@ -77,6 +77,8 @@ def _file_rank(items) -> int:
 def pytest_collection_modifyitems(config, items):
     by_file: dict[str, list] = {}
     for item in items:
+        if "tiny_run" in item.fixturenames:  # asserts on the tiny end-to-end run: deselected by -m "not e2e"
+            item.add_marker(pytest.mark.e2e)
         by_file.setdefault(item.nodeid.split("::")[0], []).append(item)
     ranks = {f: _file_rank(group) for f, group in by_file.items()}
     first_user = next((f for f, r in ranks.items() if r == 4), None)
