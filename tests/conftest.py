@@ -5,7 +5,8 @@ repository's results/), the first time a test asks for it; the end-to-end test a
 SLURM tests compare their runs with it. The suite runs in two pytest-xdist workers (pyproject.toml), one
 test file per worker at a time, the longest files first (``pytest_collection_modifyitems``); the workers
 share one tiny run through a file lock, so it runs once per session whichever worker asks first. Each
-session gets its own folder, so concurrent test runs of other people do not collide. The terminal summary
+session gets its own folder, so concurrent test runs of other people do not collide. A test that asks for the
+tiny run is marked ``e2e``, so ``-m "not slurm and not e2e"`` leaves out every workflow run. The terminal summary
 ends with the peak memory of every pytest process and the tests that raised it most.
 """
 
