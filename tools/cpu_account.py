@@ -65,7 +65,7 @@ def main() -> int:
           f"{100 * (busy1 - busy0) / max(total1 - total0, 1):.1f}% of their time; "
           f"at full use that needs {busy / cores:.0f} s")  # fmt: skip
     by_kind: dict[str, list[float]] = collections.defaultdict(lambda: [0, 0.0])
-    for _pid, _wall, cpu, _heavy, what in rows:
+    for cpu, _heavy, what in rows:
         entry = by_kind[kind(what)]
         entry[0] += 1
         entry[1] += float(cpu)
@@ -77,9 +77,7 @@ def main() -> int:
         f"  the rest (processes that are not Python or were killed, the kernel): {busy - accounted:.0f} CPU-s"
     )
     if args.imports:
-        jobs = [
-            (heavy, float(cpu)) for _pid, _wall, cpu, heavy, what in rows if kind(what) == "workflow jobs"
-        ]
+        jobs = [(heavy, float(cpu)) for cpu, heavy, what in rows if kind(what) == "workflow jobs"]
         cost = {heavy: import_cpu(heavy) for heavy in {h for h, _ in jobs}}
         spent = sum(min(cost[heavy], cpu) for heavy, cpu in jobs)
         print(

@@ -1,7 +1,7 @@
 """Per-process CPU accounting for tools/cpu_account.py: with ``AFA_CPU_ACCOUNT`` set to a file, every Python
 process that starts with this folder on ``PYTHONPATH`` appends one line to it when it exits:
 
-    pid <TAB> wall seconds <TAB> CPU seconds (user + sys, its own) <TAB> heavy modules imported <TAB> what it ran
+    CPU seconds (user + sys, its own) <TAB> heavy modules imported <TAB> what it ran
 
 A process that is killed writes nothing; the tool counts its CPU with the machine's rest.
 """
@@ -10,10 +10,8 @@ import atexit
 import os
 import resource
 import sys
-import time
 
 _HEAVY = ("torch", "torch._dynamo", "timm", "mujoco", "lerobot", "matplotlib.pyplot", "pandas", "snakemake")
-_START = time.monotonic()
 
 
 def _record() -> None:
@@ -23,7 +21,7 @@ def _record() -> None:
     if what == "__main__.py":  # python -m package
         what = os.path.basename(os.path.dirname(argv0))
     heavy = "+".join(name for name in _HEAVY if name in sys.modules)
-    line = f"{os.getpid()}\t{time.monotonic() - _START:.2f}\t{usage.ru_utime + usage.ru_stime:.2f}\t{heavy}\t{what}\n"
+    line = f"{usage.ru_utime + usage.ru_stime:.2f}\t{heavy}\t{what}\n"
     try:
         with open(os.environ["AFA_CPU_ACCOUNT"], "a") as out:  # one short append per process
             out.write(line)
