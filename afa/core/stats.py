@@ -1,7 +1,9 @@
 """Aggregate statistics for the study: IQM, stratified-bootstrap intervals, paired differences, correlations.
 
 Conventions follow rliable (Agarwal et al., 2021): a score matrix is (runs x tasks) and the stratified
-bootstrap resamples runs with replacement independently within each task (column). Two IQMs: ``task_iqm``,
+bootstrap resamples runs with replacement independently within each task (column). An average over several
+matrices (PVRs, the two poolings of a paired difference) applies one draw of seeds per task to all of them
+(:func:`shared_seed_draws`): runs of one seed share layouts, scenes and action noise. Two IQMs: ``task_iqm``,
 the paper's ("IQM success rate ... averaged across tasks": the 25%-trimmed mean over the runs of each task,
 then the mean over tasks) and ``iqm``, rliable's pooled IQM over every entry of the matrix (which can trim
 whole easy or hard tasks). Correlation p-values are exact permutation p-values up to ``EXACT_MAX_N`` points
@@ -21,6 +23,7 @@ import numpy as np
 from scipy import stats as sps
 
 __all__ = ["iqm", "task_iqm", "mean_score", "stratified_bootstrap_ci", "interval_flag", "paired_bootstrap",
+           "shared_seed_draws", "block_replicates", "FEW_SEEDS",
            "correlation", "permutation_test", "critical_value", "as_score_matrix", "EXACT_MAX_N", "MIN_CI_POINTS",
            "CORRELATION_METHODS", "CORRELATION_CI_METHOD"]
 
@@ -128,19 +131,56 @@ def stratified_bootstrap_ci(
     return float(lo), float(hi)
 
 
+#: An interval from this many seeds per task or fewer is flagged (:func:`interval_flag`).
+FEW_SEEDS = 3
+
+
 def interval_flag(n_runs: int, lo: float, hi: float) -> str:
     """Why a bootstrap interval must not be read as certainty ("" when nothing to say).
 
-    ``degenerate``: every resample gave the same value (``lo == hi``: all runs of every task agree, or one
-    run); ``few seeds``: with ``n_runs <= 3`` the percentile interval takes only a handful of values and
-    understates the spread (3 runs give 10 distinct resamples per task).
+    The one flagging rule of the project: every interval a table, figure or text prints goes through it
+    (``afa.report.common.ci_cell`` does for the tables). ``degenerate``: every resample gave the same value
+    (``lo == hi``: all runs of every task agree, or one run); ``few seeds``: with ``n_runs <=``
+    :data:`FEW_SEEDS` the percentile interval takes only a handful of values and understates the spread
+    (3 runs give 10 distinct resamples per task).
     """
     flags = []
     if np.isfinite(lo) and np.isfinite(hi) and hi - lo <= 1e-12:
         flags.append("degenerate: all resamples equal")
-    if n_runs <= 3:
+    if n_runs <= FEW_SEEDS:
         flags.append(f"{n_runs} seed{'s' if n_runs != 1 else ''}: too few for a bootstrap interval")
     return "; ".join(flags)
+
+
+def shared_seed_draws(n_runs: int, n_tasks: int, reps: int, seed: int) -> np.ndarray:
+    """The run indices of ``reps`` stratified-bootstrap replicates, (reps, n_runs, n_tasks).
+
+    Per replicate and task, ``n_runs`` seed slots drawn with replacement. Applied to every block of an
+    average (every PVR, every pooling of a paired difference) at once: one draw of seeds per task, so a seed
+    that is resampled twice is resampled twice in every block, as the runs of one seed share its layouts,
+    scenes and action noise across PVRs and poolings.
+    """
+    if reps < 1:
+        raise ValueError(f"reps must be >= 1, got {reps}")
+    return np.random.default_rng(seed).integers(0, n_runs, size=(reps, n_runs, n_tasks))
+
+
+def block_replicates(blocks: Sequence[np.ndarray], idx: np.ndarray, stat: Stat = mean_score) -> np.ndarray:
+    """The mean over ``blocks`` of each block's ``stat``, on each replicate of ``idx`` (:func:`shared_seed_draws`).
+
+    Every block is a (seeds x tasks) matrix with the same seed in the same row and the same task in the same
+    column (the caller aligns them by label); the same row indices are applied to all. Returns (reps,).
+    """
+    reps, n_runs, n_tasks = idx.shape
+    cols = np.arange(n_tasks)[None, None, :]
+    out = np.zeros(reps)
+    for m in blocks:
+        if m.shape != (n_runs, n_tasks):
+            raise ValueError(f"a block is {m.shape} but the draws are for ({n_runs}, {n_tasks}) (seeds, tasks): "
+                             "the blocks of one average must hold the same seeds of the same tasks")  # fmt: skip
+        for start in range(0, reps, _BLOCK):
+            out[start : start + _BLOCK] += _batched_stat(stat, m[idx[start : start + _BLOCK], cols])
+    return out / len(blocks)
 
 
 def paired_bootstrap(
@@ -149,45 +189,44 @@ def paired_bootstrap(
 ) -> dict[str, float]:  # fmt: skip
     """Two policies' ``stat`` averaged over blocks, their paired difference and ratio, with intervals.
 
-    Each block is one PVR's (seeds x tasks) success matrix of the treated and the baseline pooling, the
-    same (seed, task) in the same cell. The statistic of a side is the mean over blocks of each block's
-    ``stat`` (``mean_score``, default, or ``task_iqm`` / ``iqm``; every PVR weighs the same). Each replicate
-    resamples the seeds of each (block, task) with replacement and applies the **same** draw to both
-    sides, which keeps the pairing; the draws do not depend on ``stat``, so two calls with one seed and
-    two statistics see the same resamples.
+    Each block is one PVR's (seeds x tasks) success matrix of the treated and the baseline pooling; every
+    block holds the same seeds of the same tasks, row for row and column for column (align them by
+    label first: ``afa.report.comparisons`` does). The statistic of a side is the mean over blocks of each
+    block's ``stat`` (``mean_score``, default, or ``task_iqm`` / ``iqm``; every PVR weighs the same). Each
+    replicate draws the seeds of each task once (:func:`shared_seed_draws`) and applies that **one** draw to
+    every block of both sides: it keeps the pairing between the poolings and the seeds shared across PVRs
+    (independent draws per PVR would average the seed effect away and give too narrow an interval). The
+    draws do not depend on ``stat``, so two calls with one seed and two statistics see the same resamples.
 
     Returns:
         ``dict(treated, baseline, diff, ci_low, ci_high, ratio, ratio_low, ratio_high, base_low,
         base_high, treated_low, treated_high)``; the ratio is NaN where the baseline's value is 0 (replicates
         with a zero baseline are left out of its interval).
+
+    Raises:
+        ValueError: no blocks, a different number of treated and baseline blocks, or blocks of different shapes.
     """
     if len(treated) != len(baseline) or not treated:
         raise ValueError("paired_bootstrap needs one baseline matrix per treated matrix, at least one")
-    rng = np.random.default_rng(seed)
-    t_reps = np.zeros(reps)
-    b_reps = np.zeros(reps)
-    t_hat = b_hat = 0.0
-    for a, b in zip(treated, baseline):
-        a, b = as_score_matrix(a), as_score_matrix(b)
-        if a.shape != b.shape:
-            raise ValueError(f"paired matrices differ in shape: {a.shape} vs {b.shape}")
-        n_runs, n_tasks = a.shape
-        idx = rng.integers(0, n_runs, size=(reps, n_runs, n_tasks))  # (rep, slot, task): the same for both
-        cols = np.arange(n_tasks)[None, None, :]
-        t_reps += _batched_stat(stat, a[idx, cols])
-        b_reps += _batched_stat(stat, b[idx, cols])
-        t_hat += stat(a)
-        b_hat += stat(b)
-    k = len(treated)
-    t_reps, b_reps, t_hat, b_hat = t_reps / k, b_reps / k, t_hat / k, b_hat / k
+    ts = [as_score_matrix(a) for a in treated]
+    bs = [as_score_matrix(b) for b in baseline]
+    shapes = sorted({m.shape for m in ts + bs})
+    if len(shapes) != 1:
+        raise ValueError(f"paired matrices differ in shape: {shapes}; every block must hold the same seeds of the "
+                         "same tasks (join the runs on their (task, seed) labels first)")  # fmt: skip
+    n_runs, n_tasks = shapes[0]
+    idx = shared_seed_draws(n_runs, n_tasks, reps, seed)
+    t_reps, b_reps = block_replicates(ts, idx, stat), block_replicates(bs, idx, stat)
+    t_hat = float(np.mean([stat(a) for a in ts]))
+    b_hat = float(np.mean([stat(b) for b in bs]))
     q = [100 * alpha / 2, 100 * (1 - alpha / 2)]
     d_lo, d_hi = np.percentile(t_reps - b_reps, q)
     ok = b_reps > 0
     r_lo, r_hi = np.percentile(t_reps[ok] / b_reps[ok], q) if ok.any() else (np.nan, np.nan)
     t_lo, t_hi = np.percentile(t_reps, q)
     b_lo, b_hi = np.percentile(b_reps, q)
-    return dict(treated=float(t_hat), baseline=float(b_hat), diff=float(t_hat - b_hat), ci_low=float(d_lo),
-                ci_high=float(d_hi), ratio=float(t_hat / b_hat) if b_hat > 0 else float("nan"),
+    return dict(treated=t_hat, baseline=b_hat, diff=t_hat - b_hat, ci_low=float(d_lo),
+                ci_high=float(d_hi), ratio=t_hat / b_hat if b_hat > 0 else float("nan"),
                 ratio_low=float(r_lo), ratio_high=float(r_hi), treated_low=float(t_lo), treated_high=float(t_hi),
                 base_low=float(b_lo), base_high=float(b_hi))  # fmt: skip
 
@@ -231,8 +270,30 @@ def _coefficients(x: np.ndarray, ys: np.ndarray, method: str) -> np.ndarray:
         return (yc @ xc) / np.sqrt((xc * xc).sum() * (yc * yc).sum(axis=1))
 
 
+def _null_distribution(xa: np.ndarray, ya: np.ndarray, method: str, reps: int, seed: int) -> tuple[np.ndarray, bool]:
+    """The coefficients of ``xa`` with the orderings of ``ya`` the test uses, and whether they are all of them."""
+    n = xa.size
+    if n <= EXACT_MAX_N:
+        return _coefficients(xa, ya[_all_orderings(n)], method), True
+    if reps < 1:
+        raise ValueError(f"reps must be >= 1, got {reps}")
+    rng = np.random.default_rng(seed)
+    parts = []
+    for start in range(0, reps, 4096):
+        perm = rng.permuted(np.broadcast_to(ya, (min(4096, reps - start), n)), axis=1)
+        parts.append(_coefficients(xa, perm, method))
+    return np.concatenate(parts), False
+
+
+def _tail(null_abs: np.ndarray, values: np.ndarray, exact: bool, tol: np.ndarray) -> np.ndarray:
+    """The permutation p-value of each |r| in ``values``: exact share of ``|null| >= v``, or (1 + hits) / (1 + N)."""
+    ordered = np.sort(null_abs)
+    hits = ordered.size - np.searchsorted(ordered, values - tol, side="left")
+    return hits / ordered.size if exact else (1 + hits) / (1 + ordered.size)
+
+
 def permutation_test(x: np.ndarray | list, y: np.ndarray | list, method: str = "spearman", reps: int = 100_000,
-                     seed: int = 0) -> dict[str, Any]:  # fmt: skip
+                     seed: int = 0, alpha: float = 0.05) -> dict[str, Any]:  # fmt: skip
     """Two-sided permutation p-value of no association: P(|r(x, y_perm)| >= |r(x, y)|) under shuffling y.
 
     Exact up to :data:`EXACT_MAX_N` points: every one of the n! orderings of ``y`` is evaluated (with
@@ -240,60 +301,59 @@ def permutation_test(x: np.ndarray | list, y: np.ndarray | list, method: str = "
     ``reps`` orderings drawn by a generator seeded with ``seed``; p = (1 + hits) / (1 + reps) (Phipson &
     Smyth 2010, never 0) with its Monte Carlo standard error ``sqrt(p (1 - p) / reps)``.
 
+    The critical value comes from the same test: the smallest |r| among the orderings whose p-value (computed
+    as the observed one's) is <= ``alpha``; NaN when none is (n <= 4, every method). For Pearson it depends
+    on the data (the permutation test conditions on the values), so no data-free table gives it.
+
     Returns:
-        ``dict(rho, p, p_method ("exact" or "monte carlo, N orderings"), p_mc_se (0 when exact), n)``.
+        ``dict(rho, p, p_method ("exact" or "monte carlo, N orderings"), p_mc_se (0 when exact), critical, n)``.
     """
     if method not in CORRELATION_METHODS:
         raise ValueError(f"method must be one of {CORRELATION_METHODS}, got {method!r}")
+    if not 0.0 < alpha < 1.0:
+        raise ValueError(f"alpha must be in (0, 1), got {alpha}")
     xa, ya = np.asarray(x, dtype=float).ravel(), np.asarray(y, dtype=float).ravel()
     n = xa.size
     rho = float(_coefficients(xa, ya[None, :], method)[0])
     if not np.isfinite(rho):
-        return {"rho": float("nan"), "p": float("nan"), "p_method": "undefined (constant side)", "p_mc_se": 0.0, "n": n}
-    tol = 1e-12 * max(1.0, abs(rho))  # equal coefficients of different orderings must count as equal
-    if n <= EXACT_MAX_N:
-        null = _coefficients(xa, ya[_all_orderings(n)], method)
-        return {"rho": rho, "p": float(np.mean(np.abs(null) >= abs(rho) - tol)), "p_method": "exact", "p_mc_se": 0.0,
-                "n": n}  # fmt: skip
-    if reps < 1:
-        raise ValueError(f"reps must be >= 1, got {reps}")
-    rng = np.random.default_rng(seed)
-    hits = 0
-    for start in range(0, reps, 4096):
-        perm = rng.permuted(np.broadcast_to(ya, (min(4096, reps - start), n)), axis=1)
-        hits += int(np.sum(np.abs(_coefficients(xa, perm, method)) >= abs(rho) - tol))
-    p = (1 + hits) / (1 + reps)
-    return {"rho": rho, "p": float(p), "p_method": f"monte carlo, {reps} orderings", "p_mc_se": float(np.sqrt(p * (1 - p) / reps)),
-            "n": n}  # fmt: skip
+        return {"rho": float("nan"), "p": float("nan"), "p_method": "undefined (constant side)", "p_mc_se": 0.0,
+                "critical": float("nan"), "n": n}  # fmt: skip
+    null, exact = _null_distribution(xa, ya, method, reps, seed)
+    null_abs = np.abs(null[np.isfinite(null)])
+    tol = lambda v: 1e-12 * np.maximum(1.0, np.abs(v))  # noqa: E731 - equal coefficients of different orderings
+    p = float(_tail(null_abs, np.array([abs(rho)]), exact, tol(np.array([abs(rho)])))[0])
+    cands = np.unique(null_abs)
+    ok = cands[_tail(null_abs, cands, exact, tol(cands)) <= alpha]
+    critical = float(ok.min()) if ok.size else float("nan")
+    if exact:
+        return {"rho": rho, "p": p, "p_method": "exact", "p_mc_se": 0.0, "critical": critical, "n": n}
+    return {"rho": rho, "p": p, "p_method": f"monte carlo, {reps} orderings", "p_mc_se": float(np.sqrt(p * (1 - p) / reps)),
+            "critical": critical, "n": n}  # fmt: skip
 
 
 @lru_cache(maxsize=256)
 def critical_value(n: int, method: str = "spearman", alpha: float = 0.05, reps: int = 200_000, seed: int = 0) -> float:
-    """The smallest |r| that a two-sided test at level ``alpha`` rejects with ``n`` untied points.
+    """The smallest |r| that the two-sided permutation test at level ``alpha`` rejects with ``n`` untied points.
 
-    Spearman and Kendall: from their permutation distribution (exact up to :data:`EXACT_MAX_N`, seeded Monte
-    Carlo above), the smallest ``c`` with ``P(|r| >= c) <= alpha``; NaN when no value reaches it (Spearman
-    and Kendall at n <= 4 for alpha = 0.05). Pearson: the t-test threshold ``t / sqrt(n - 2 + t^2)`` (the
-    classical table, for normal data; the permutation p-value of the table conditions on the data instead).
-    Published two-sided 0.05 values: Spearman n = 7: 0.786; Kendall n = 7: 0.714; Pearson n = 7: 0.754.
+    Spearman and Kendall only: their permutation distribution with untied values does not depend on the
+    data (exact up to :data:`EXACT_MAX_N`, seeded Monte Carlo above), so this is the smallest ``c`` with
+    ``P(|r| >= c) <= alpha``; NaN when no value reaches it (n <= 4 for alpha = 0.05). Published two-sided
+    0.05 values: Spearman n = 7: 0.786; Kendall n = 7: 0.714. The critical value of a given sample (Pearson,
+    or ties) is :func:`permutation_test`'s ``critical``, from the test that gives its p-value.
+
+    Raises:
+        ValueError: for Pearson, whose permutation critical value depends on the data (the t-table's 0.997 at
+            n = 3 is a threshold the exact test, whose smallest p is 1/3, cannot reach).
     """
     if method not in CORRELATION_METHODS:
         raise ValueError(f"method must be one of {CORRELATION_METHODS}, got {method!r}")
+    if method == "pearson":
+        raise ValueError("Pearson's permutation critical value depends on the data; use permutation_test(x, y, "
+                         "'pearson')['critical'] (or correlation()['critical']) for a sample")  # fmt: skip
     if n < 3:
         raise ValueError(f"need at least 3 points for a critical value, got {n}")
-    if method == "pearson":
-        t = float(sps.t.ppf(1 - alpha / 2, n - 2))
-        return t / float(np.sqrt(n - 2 + t * t))
     base = np.arange(n, dtype=float)
-    if n <= EXACT_MAX_N:
-        null = np.abs(_coefficients(base, base[_all_orderings(n)], method))
-    else:
-        rng = np.random.default_rng(seed)
-        null = np.abs(_coefficients(base, rng.permuted(np.broadcast_to(base, (reps, n)), axis=1), method))
-    values = np.unique(np.round(null, 12))
-    tail = np.array([np.mean(null >= v - 1e-12) for v in values])
-    ok = values[tail <= alpha]
-    return float(ok.min()) if ok.size else float("nan")
+    return permutation_test(base, base, method, reps=reps, seed=seed, alpha=alpha)["critical"]
 
 
 def correlation(
@@ -305,7 +365,7 @@ def correlation(
     alpha: float = 0.05,
     perm_reps: int = 100_000,
 ) -> dict[str, Any]:
-    """Correlation of paired samples: permutation p-value, critical value, and an interval where one means something.
+    """Correlation of paired samples: permutation p-value and critical value, and an interval where one means something.
 
     Args:
         x, y: paired 1-D samples of equal length (>= 3).
@@ -319,7 +379,7 @@ def correlation(
         ``dict(rho, lo, hi, p, p_method, p_mc_se, critical, ci_method, n)``: the coefficient; its percentile
         pair-bootstrap interval (:data:`CORRELATION_CI_METHOD`) for n >= :data:`MIN_CI_POINTS`, NaN below (and
         ``ci_method`` says why); the two-sided permutation p-value (:func:`permutation_test`); the critical
-        |r| at ``alpha`` for n points (:func:`critical_value`); the number of pairs.
+        |r| at ``alpha`` of the same permutation test (NaN where no ordering reaches it); the number of pairs.
     """
     if method not in CORRELATION_METHODS:
         raise ValueError(f"method must be one of {CORRELATION_METHODS}, got {method!r}")
@@ -332,9 +392,9 @@ def correlation(
         raise ValueError(f"need at least 3 pairs for a correlation, got {n}")
     if not (np.isfinite(xa).all() and np.isfinite(ya).all()):
         raise ValueError("x and y must be finite")
-    test = permutation_test(xa, ya, method, perm_reps, seed)
+    test = permutation_test(xa, ya, method, perm_reps, seed, alpha)
     out = {"rho": test["rho"], "lo": float("nan"), "hi": float("nan"), "p": test["p"], "p_method": test["p_method"],
-           "p_mc_se": test["p_mc_se"], "critical": critical_value(n, method, alpha), "n": int(n)}  # fmt: skip
+           "p_mc_se": test["p_mc_se"], "critical": test["critical"], "n": int(n)}  # fmt: skip
     if n < MIN_CI_POINTS:
         return out | {"ci_method": f"none: n = {n} < {MIN_CI_POINTS} points (a pair bootstrap is degenerate)"}
     if not np.isfinite(test["rho"]):

@@ -175,13 +175,12 @@ def test_monte_carlo_permutation_reports_its_error_and_is_seeded():
 
 
 # Published two-sided alpha = 0.05 critical values (Zar, Biostatistical Analysis, Tables B.17 and B.20;
-# Kendall: the standard exact table). Pearson n = 7 is the t-test threshold 0.754 the old code gave Spearman.
+# Kendall: the standard exact table). Pearson has none that fits its permutation test (issue 32).
 @pytest.mark.parametrize(
     "method, table",
     [
         ("spearman", {5: 1.0, 6: 0.886, 7: 0.786, 8: 0.738, 9: 0.700}),
         ("kendall", {5: 1.0, 6: 0.867, 7: 0.714, 8: 0.643, 9: 0.556}),
-        ("pearson", {5: 0.878, 6: 0.811, 7: 0.754, 8: 0.707, 9: 0.666, 10: 0.632}),
     ],
 )
 def test_critical_values_match_published_tables(method, table):
@@ -253,3 +252,107 @@ def test_paired_bootstrap_with_task_iqm_uses_the_same_draws():
     # same draws: with identical sides both statistics give a zero-width difference interval
     same = stats.paired_bootstrap([a], [a], reps=100, seed=2, stat=stats.task_iqm)
     assert same["ci_low"] == same["ci_high"] == 0.0
+
+
+# --------------------------------------------------------------------------------------------------
+# issue 32: one draw of seeds shared by the PVRs and poolings of an average; critical values of the test
+# --------------------------------------------------------------------------------------------------
+def _shared_effect_blocks(rng, n_seeds, n_tasks, k_blocks, effect=0.3, noise=0.05):
+    """k (seeds x tasks) blocks whose rows share a seed effect (the same layouts, scenes and noise per seed)."""
+    seed_effect = effect * rng.normal(size=(n_seeds, 1))
+    return [0.5 + seed_effect + noise * rng.normal(size=(n_seeds, n_tasks)) for _ in range(k_blocks)]
+
+
+def test_shared_draws_match_the_brute_force_bootstrap():
+    """4 seeds, 1 task, 2 PVRs: the exact bootstrap distribution of the mean over PVRs of task_iqm, over all
+    4^4 equally likely draws of seeds applied to both PVRs, against 40,000 Monte Carlo replicates; the old
+    independent draws per PVR (all 4^4 x 4^4 pairs of draws) give a narrower distribution."""
+    from itertools import product
+
+    rng = np.random.default_rng(5)
+    blocks = _shared_effect_blocks(rng, 4, 1, 2)
+    draws = np.array(list(product(range(4), repeat=4)))  # (256, 4): every resample of 4 seeds
+
+    def block_stat(m, rows):  # task_iqm of the resampled column, by hand: sort, drop 1 each side, mean
+        v = np.sort(m[rows, 0], axis=-1)
+        return v[..., 1:-1].mean(axis=-1)
+
+    per_block = [block_stat(m, draws) for m in blocks]  # (256,) each
+    exact_shared = (per_block[0] + per_block[1]) / 2
+    exact_indep = ((per_block[0][:, None] + per_block[1][None, :]) / 2).ravel()
+    idx = stats.shared_seed_draws(4, 1, reps=40_000, seed=1)
+    mc = stats.block_replicates(blocks, idx, stats.task_iqm)
+    assert mc.var() == pytest.approx(exact_shared.var(), rel=0.04)
+    assert exact_shared.var() > 1.6 * exact_indep.var()  # the shared seed effect does not average out
+    q = [2.5, 97.5]
+    w_exact = np.diff(np.percentile(exact_shared, q))[0]
+    assert np.diff(np.percentile(mc, q))[0] == pytest.approx(w_exact, rel=0.05)
+    assert np.diff(np.percentile(exact_indep, q))[0] < 0.8 * w_exact
+
+
+def test_shared_draws_variance_of_the_mean_is_the_analytical_one():
+    """For the mean, the bootstrap variance with one draw for all K blocks is sum_t var0(mean over blocks)_t /
+    (n T^2) (var0: population variance over the seeds); independent draws give the mean of the blocks' own
+    variances over K instead. The issue's case: a shared seed effect, intervals too narrow when drawn apart."""
+    rng = np.random.default_rng(2)
+    n, t, k = 5, 3, 4
+    blocks = _shared_effect_blocks(rng, n, t, k)
+    mc = stats.block_replicates(blocks, stats.shared_seed_draws(n, t, reps=40_000, seed=3), stats.mean_score)
+    ybar = np.mean(blocks, axis=0)  # (n, t)
+    shared = ybar.var(axis=0).sum() / (n * t * t)
+    indep = np.mean([m.var(axis=0).sum() for m in blocks]) / (n * t * t * k)
+    assert mc.var() == pytest.approx(shared, rel=0.04)
+    assert shared > 2 * indep
+    # paired_bootstrap uses that one draw for every block of both sides: its interval is the shared one
+    r = stats.paired_bootstrap(blocks, [m - 0.1 for m in blocks], reps=4000, seed=0)
+    assert r["ci_low"] == pytest.approx(0.1) and r["ci_high"] == pytest.approx(0.1)  # the pairing holds
+    width = r["treated_high"] - r["treated_low"]
+    assert width == pytest.approx(2 * 1.96 * np.sqrt(shared), rel=0.15)
+
+
+def test_paired_bootstrap_refuses_blocks_of_other_seeds_or_tasks():
+    a = np.zeros((3, 2))
+    with pytest.raises(ValueError, match=r"differ in shape.*same seeds of the same tasks"):
+        stats.paired_bootstrap([a, np.zeros((4, 2))], [a, np.zeros((4, 2))])
+    with pytest.raises(ValueError, match=r"\(4, 2\).*\(3, 2\)"):
+        stats.block_replicates([np.zeros((4, 2))], stats.shared_seed_draws(3, 2, 10, 0))
+
+
+def test_a_single_block_keeps_its_draws():
+    # one PVR: the shared draw is the draw the single-matrix bootstrap makes with the same seed
+    m = np.random.default_rng(4).uniform(size=(5, 3))
+    r = stats.paired_bootstrap([m], [m], reps=700, seed=9, stat=stats.task_iqm)
+    assert (r["treated_low"], r["treated_high"]) == pytest.approx(
+        stats.stratified_bootstrap_ci(m, stat=stats.task_iqm, reps=700, seed=9))
+
+
+def test_pearson_critical_comes_from_its_permutation_test():
+    """The critical |r| of the p-value's own test, brute-forced over every ordering with scipy: at n = 3 no
+    ordering reaches p < 0.05 (the smallest p is 1/3), so none is given; the t-table's 0.997 is refused."""
+    from itertools import permutations
+
+    with pytest.raises(ValueError, match="depends on the data"):
+        stats.critical_value(3, "pearson")
+    assert np.isnan(stats.correlation([0.1, 0.5, 0.9], [0.2, 0.9, 0.6], "pearson")["critical"])
+    assert np.isnan(stats.permutation_test(np.arange(4.0), np.arange(4.0), "pearson")["critical"])
+    rng = np.random.default_rng(8)
+    for n in (6, 7):
+        x, y = rng.normal(size=n), rng.normal(size=n)
+        rs = np.array([abs(sps.pearsonr(x, y[list(p)]).statistic) for p in permutations(range(n))])
+        cands = np.unique(np.round(rs, 10))
+        crit = min(c for c in cands if np.mean(rs >= c - 1e-9) <= 0.05)
+        out = stats.permutation_test(x, y, "pearson")
+        assert out["critical"] == pytest.approx(crit, abs=1e-9)
+        # the same test: an ordering is significant exactly when its |r| reaches the critical value
+        for p in list(permutations(range(n)))[::97]:
+            r = stats.permutation_test(x, y[list(p)], "pearson")
+            assert (r["p"] <= 0.05) == (abs(r["rho"]) >= out["critical"] - 1e-12)
+
+
+def test_monte_carlo_critical_is_consistent_with_its_p():
+    rng = np.random.default_rng(6)
+    x = rng.normal(size=12)
+    y = 0.7 * x + rng.normal(size=12)
+    out = stats.permutation_test(x, y, "pearson", reps=20_000, seed=3)
+    assert np.isfinite(out["critical"]) and 0.4 < out["critical"] < 0.75  # the t-table gives 0.576
+    assert (out["p"] <= 0.05) == (abs(out["rho"]) >= out["critical"])
