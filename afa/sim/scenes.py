@@ -1,8 +1,9 @@
 """Stages ``fig_scenes`` and ``textures``: the paper's Fig. 3 for every domain, with masks, and a texture sheet.
 
 ``draw_scenes`` shows, per task, the in-domain frame and ``n_per_domain`` scenes of every other domain:
-scene ``r`` is ``afa.sim.metaworld.perturb.sample_scene(domain, task, seed, r)`` on evaluation layout ``r``, the
-very first frame of evaluation rollout ``r`` of the policies trained with ``seed`` (0 by default). Under
+scene ``r`` is ``afa.sim.metaworld.perturb.sample_scene(domain, task, seed, r)`` on the evaluation layout
+``afa.sim.metaworld.eval_layout_index(seed, r)``: the very first frame of evaluation rollout ``r`` of the
+policies trained with ``seed`` (0 by default). Under
 each frame the simulator's robot / object / scene mask, with distractor pixels (labelled scene) marked.
 Two rows at the bottom sweep the lights over the paper's position range, once as MetaWorld's directional
 lights (only the shadows move) and once as the lighting domain's spot lights.
@@ -63,7 +64,7 @@ def _title(scene) -> str:
 def _frames(
     cfg: EnvConfig, domains: Sequence[str], n_per_domain: int, seed: int
 ) -> list[tuple[str, np.ndarray, np.ndarray, np.ndarray]]:
-    from afa.sim.metaworld import VisuomotorEnv
+    from afa.sim.metaworld import VisuomotorEnv, eval_layout_index
     from afa.sim.metaworld.perturb import sample_scene
 
     scenes = [sample_scene(d, cfg.task, seed, r) for d in domains for r in range(1 if d == "id" else n_per_domain)]
@@ -71,7 +72,8 @@ def _frames(
     with VisuomotorEnv(cfg) as env:
         for scene in scenes:
             env.apply_scene(scene)
-            env.reset("eval", scene.rollout)  # distractors are placed for this layout
+            # the layout of rollout r of this seed, as evaluation draws it (distractors are placed for it)
+            env.reset("eval", eval_layout_index(seed, scene.rollout))
             image, mask, dmask = env.render_with_masks()
             env.restore_scene()
             out.append((_title(scene), image, mask, dmask))
@@ -86,13 +88,13 @@ def light_position_sweep(cfg: EnvConfig, seed: int = 0) -> dict[str, list[np.nda
     """
     from dataclasses import replace
 
-    from afa.sim.metaworld import VisuomotorEnv
+    from afa.sim.metaworld import VisuomotorEnv, eval_layout_index
     from afa.sim.metaworld.perturb import sample_scene
 
     scene = sample_scene("lighting", cfg.task, seed, 0)
     out: dict[str, list[np.ndarray]] = {"directional": [], "spot": []}
     with VisuomotorEnv(cfg) as env:
-        env.reset("eval", 0)
+        env.reset("eval", eval_layout_index(seed, 0))
         for kind in out:
             for p in SWEEP_POSITIONS:
                 env.apply_scene(replace(scene, light_pos=(p, p, p)))

@@ -18,21 +18,27 @@ def test_draw_scenes_writes_a_pdf(tmp_path):
 
 
 def test_figure_frames_are_the_evaluation_first_frames():
-    """Every domain's figure frame is rollout r's first frame: scene (domain, task, seed, r), layout r."""
+    """Every domain's figure frame is rollout r's first frame as the evaluation's scheduler makes it: its scene
+    and its layout index for (seed, rollout), which for a seed other than 0 is not layout r."""
+    from afa.evaluation.lockstep import SlotScheduler
     from afa.sim.metaworld import VisuomotorEnv
-    from afa.sim.metaworld.perturb import DOMAINS, sample_scene
+    from afa.sim.metaworld.perturb import DOMAINS
     from afa.sim.scenes import _frames
 
     cfg = EnvConfig("drawer-open-v3", image_size=40, shadows=False)
     frames = _frames(cfg, DOMAINS, 1, seed=3)
     assert [t.split()[0].rstrip(":") for t, *_ in frames] == ["in-domain", "lighting", "texture", "distractors",
                                                               "camera", "combined"]  # fmt: skip
+    evaluation = SlotScheduler([], [], seed=3, task=cfg.task, max_steps=1, keep_frames=False, timings={})
+    assert evaluation.layout_index(0) != 0  # seed 3's rollout 0 meets another layout than seed 0's
     with VisuomotorEnv(cfg) as env:
         for (_, image, _, dmask), d in zip(frames, DOMAINS):
-            env.apply_scene(sample_scene(d, cfg.task, 3, 0))  # as evaluation does: scene, then reset
-            np.testing.assert_array_equal(env.reset("eval", 0).image, image)
+            env.apply_scene(evaluation.scene(d, 0))  # as evaluation does: scene, then reset
+            np.testing.assert_array_equal(env.reset("eval", evaluation.layout_index(0)).image, image)
             env.restore_scene()
             assert dmask.any() == (d in ("distractors", "combined")), d
+        env.apply_scene(evaluation.scene("id", 0))
+        assert not np.array_equal(env.reset("eval", 0).image, frames[0][1])  # the old, wrong layout differs
 
 
 def test_light_sweep_shows_position_changes():
