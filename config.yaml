@@ -20,6 +20,10 @@ pooling_params:
   afa: {head_dim: 64}
 seeds: [0, 1]
 weights_dir: resources/weights
+numerics:
+  # avx2 (pinned): every job runs the AVX2 kernels of torch, MKL, oneDNN, numpy and Mesa, so that any x86-64
+  # machine with AVX2 makes these bits (docs/reproducibility.md); auto: each library's own choice (opt-out)
+  mode: avx2
 features:
   batch_size: 32
   device: auto

@@ -152,7 +152,7 @@ def expected_slurm_jobs(workdir: Path, small: Path) -> tuple[int, dict[str, int]
     assert res.returncode == 0, res.stderr[-3000:]
     counts = job_counts(res.stdout)  # the Job stats table only (a job's "jobid: N" line is no rule)
     profile = yaml.safe_load((PROFILE / "config.yaml").read_text())
-    local = {"all", "report", "table_pvrs", "analysis_report", "weights", "fetch_weight"}
+    local = {"all", "report", "table_pvrs", "analysis_report", "weights", "fetch_weight", "fingerprint"}
     groups: dict[str, int] = {}
     n = 0
     for rule, count in counts.items():

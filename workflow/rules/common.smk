@@ -7,6 +7,8 @@ import warnings
 
 from afa.core.codehash import NO_POOLING, code_hash as _code_hash
 from afa.core.config import ConfigError, build_configs, validate_config
+from afa.core.fingerprint import machine_key
+from afa.core.numerics import apply_numeric_mode
 from afa.core.pooling_catalog import check_pooling_params, pooling_facts
 from afa.io.manifest import load_manifest
 from afa.io.manifest import weight_file as manifest_weight_file
@@ -26,6 +28,18 @@ try:
         logger.warning(f"config: {_note}")
 except ConfigError as err:
     raise WorkflowError(str(err)) from None
+
+# The numeric mode (numerics.mode, afa.core.numerics): its variables set in this process's environment, which
+# every job inherits, before any job imports torch or numpy (a cluster job's Snakemake parses this on its node).
+NUMERIC_MODE = apply_numeric_mode(config["numerics"]["mode"])
+logger.info(NUMERIC_MODE.summary())
+for _note in NUMERIC_MODE.notes if NUMERIC_MODE.mode != "auto" else ():
+    logger.warning(f"numerics: {_note}")
+if NUMERIC_MODE.pinned and getattr(workflow, "cores", None) == 1:
+    logger.warning(
+        "numerics: --cores 1 gives the 2-thread PVR jobs (features) one thread, and EfficientNet's features "
+        "then differ in the last bits from a run with 2 or more cores (docs/reproducibility.md)"
+    )
 
 SAM2_CHECKPOINT = config["analysis"]["sam2_checkpoint"]
 MASK_SOURCE = config["analysis"]["mask_source"]
@@ -283,6 +297,7 @@ def final_targets():
         "reports/textures.png",
         "reports/fig_correlations.pdf",
         "reports/fig_attention.pdf",
+        "results/fingerprint.json",  # the machine and numeric mode (rule fingerprint)
     ]
     if SAM2_CHECKPOINT:
         targets.append("reports/table_sam2_iou.csv")

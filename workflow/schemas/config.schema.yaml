@@ -106,6 +106,19 @@ properties:
     description: Folder holding the PVR weight files named in resources/weights/manifest.yaml.
     type: string
     default: resources/weights
+  numerics:
+    description: >-
+      Which CPU code paths every job's numeric libraries may pick (afa.core.numerics; docs/reproducibility.md).
+      Set in the jobs' environment when the workflow is parsed, before any job imports torch or numpy.
+    type: object
+    additionalProperties: false
+    default: {}
+    properties:
+      mode:
+        description: "avx2 (pinned): torch (ATEN_CPU_CAPABILITY), MKL (MKL_CBWR=AVX2,STRICT), oneDNN, numpy, OpenBLAS and Mesa's llvmpipe run their AVX2 paths on every x86-64 CPU that has AVX2, so an AVX-512 machine computes the bits an AVX2 machine does; replaces any of these variables set in the shell; on a CPU without AVX2 or not x86-64 it cannot apply, and the run says so. auto: each library's own choice for this CPU (the environment left as it is), possibly faster, not comparable bit for bit across machines. Changing it reruns nothing: rerun with --forceall to remake a tree under the other mode."
+        type: string
+        enum: [avx2, auto]
+        default: avx2
   features:
     description: Feature extraction (frozen PVR forward over the demonstration frames).
     type: object
