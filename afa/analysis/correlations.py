@@ -99,10 +99,11 @@ def correlation_points(
     return pts.sort_values(["pooling", "pvr"]).reset_index(drop=True)
 
 
-def critical_rho(n: int, alpha: float = 0.05, method: str = "pearson") -> float:
-    """The smallest |r| a two-sided test at ``alpha`` rejects with n points, per coefficient
+def critical_rho(n: int, alpha: float = 0.05, method: str = "spearman") -> float:
+    """The smallest |r| the two-sided permutation test at ``alpha`` rejects with n untied points
     (``afa.core.stats.critical_value``: Spearman from its exact permutation distribution, e.g. 0.786 at
-    n = 7; Pearson the t-test threshold, 0.754 at n = 7). NaN when no value reaches it (Spearman, n <= 4)."""
+    n = 7). NaN when no value reaches it (n <= 4). Pearson's depends on the data: a table row's ``critical``
+    comes from the permutation test of its own points (``afa.core.stats.permutation_test``)."""
     from afa.core.stats import critical_value
 
     return critical_value(int(n), method, alpha)
@@ -180,7 +181,7 @@ def correlations(
     (:data:`METRICS`), frame domain it was measured on (``demo`` is what the paper used: the expert
     demonstrations), group (``pvr`` raw PVR, ``afa`` PVR+AFA, ``pooled`` both) and method (Pearson,
     Spearman): ``afa.core.stats.correlation``: an exact permutation p-value up to 9 points (seeded Monte
-    Carlo with its error above), the critical |rho| of that coefficient at n points, and a pair-bootstrap
+    Carlo with its error above), the critical |rho| of that same permutation test, and a pair-bootstrap
     interval only from 6 points (the row's ``ci_method`` names it, or says why there is none). The
     ``headline`` column marks the rows that are the counterpart of the paper's 0.81 / -0.87
     (:data:`HEADLINE`). PVRs without attention (CNN raw PVR) are left out of that group; random-init
@@ -232,8 +233,8 @@ def _markdown(df: Any) -> str:
         f"p: two-sided permutation test of no association, exact (every ordering) up to {EXACT_MAX_N} points, "
         f"seeded Monte Carlo above (its standard error in the CSV's p_mc_se). 95% CI: {CORRELATION_CI_METHOD}, "
         f"only from {MIN_CI_POINTS} points (below, none: a bootstrap of so few pairs is degenerate). "
-        "Critical: the |rho| that reaches p < 0.05 at that n for that coefficient (Spearman exact; Pearson the "
-        "t-test table). Rows marked **paper** are the counterparts of the paper's rho = 0.81 (mass) and -0.87 "
+        "Critical: the smallest |rho| that reaches p <= 0.05 in the same permutation test as p (over the same "
+        "orderings of these points); n/a where no ordering reaches it (every coefficient at n <= 4). Rows marked **paper** are the counterparts of the paper's rho = 0.81 (mass) and -0.87 "
         "(entropy): ViT PVRs, raw PVR and AFA points together, demonstration frames. Groups: raw PVR (its own "
         "CLS attention), PVR+AFA (the AFA query), pooled (both). A ViT is a PVR whose feature cache holds CLS "
         "attention.",

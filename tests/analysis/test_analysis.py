@@ -300,7 +300,9 @@ def test_correlations_match_scipy(corr_inputs):
                 perm = stats.permutation_test(sub[metric].to_numpy(), y, method, seed=0)
                 assert r["p_method"] == perm["p_method"]
                 assert r["p"] == pytest.approx(perm["p"], abs=5 * perm["p_mc_se"] + 1e-12)  # 10 points: Monte Carlo
-                assert r["critical"] == pytest.approx(stats.critical_value(n, method), nan_ok=True)
+                # the critical |rho| of the p-value's own test (Monte Carlo at 10 points: other orderings)
+                mc = perm["p_method"] != "exact"
+                assert r["critical"] == pytest.approx(perm["critical"], abs=0.02 if mc else 1e-12, nan_ok=True)
                 if n >= 6:
                     assert r["lo"] <= r["rho"] <= r["hi"] and r["ci_method"] == stats.CORRELATION_CI_METHOD
                 else:  # finding 2: no interval from 4 points
@@ -311,25 +313,16 @@ def test_correlations_match_scipy(corr_inputs):
     np.testing.assert_array_equal(again["lo"].to_numpy(), df["lo"].to_numpy())
 
 
-def test_critical_rho_matches_the_tables_and_scipy():
-    """The |rho| a correlation over n points needs for p < 0.05 (two-sided): the textbook table of Pearson's
-    critical values (df = n - 2: 0.997, 0.950, 0.878, 0.632), and scipy's own p-value on either side of it."""
+def test_pearson_critical_is_the_permutation_tests_not_the_t_tables():
+    """Issue 32: the p-values are permutation p-values, so the critical |rho| of a row is that test's. At n = 3
+    the smallest exact p is 1/3: no |rho| reaches p < 0.05, where the t-table said 0.997."""
     from afa.analysis.correlations import critical_rho
 
-    for n, table in ((3, 0.997), (4, 0.950), (5, 0.878), (10, 0.632)):
-        assert critical_rho(n) == pytest.approx(table, abs=6e-4)
-    rng = np.random.default_rng(0)
-    for n in (3, 5, 8):
-        x = rng.normal(size=n)
-        e = rng.normal(size=n)
-        e = e - x * (e @ x) / (x @ x)  # orthogonal noise: rho is set exactly by the mix below
-        e, xc = e - e.mean(), x - x.mean()
-        e = e - xc * (e @ xc) / (xc @ xc)
-        for rho, below in ((critical_rho(n) + 1e-3, True), (critical_rho(n) - 1e-3, False)):
-            y = rho * xc / np.linalg.norm(xc) + np.sqrt(1 - rho**2) * e / np.linalg.norm(e)
-            r = sps.pearsonr(x, y)
-            assert r.statistic == pytest.approx(rho, abs=1e-9)
-            assert (r.pvalue < 0.05) == below
+    with pytest.raises(ValueError, match="depends on the data"):
+        critical_rho(3, method="pearson")
+    for n in (3, 4):
+        r = stats.correlation(np.arange(n, dtype=float), np.arange(n, dtype=float) ** 2, "pearson")
+        assert np.isnan(r["critical"]) and r["p"] >= 2 / 24
 
 
 def test_few_points_are_labelled_with_the_rho_they_would_need(corr_inputs):
@@ -342,7 +335,7 @@ def test_few_points_are_labelled_with_the_rho_they_would_need(corr_inputs):
         note = r.note if isinstance(r.note, str) else ""
         assert (f"only {r.n} points: " in note) == (r.n < 10), (r.n, note)
     md = (d / "c.md").read_text()
-    assert "| pearson | 4 |" in md and "only 4 points: p < 0.05 needs |rho| >= 0.950" in md
+    assert "| pearson | 4 |" in md and "only 4 points: no |rho| reaches p < 0.05" in md  # 4! orderings: p >= 1/12
     # finding 1: Spearman at 4 points can never reach p < 0.05 (the old note gave Pearson's 0.950 for it)
     sp4 = defined[(defined.method == "spearman") & (defined.n == 4)]
     assert len(sp4) and all(n == "only 4 points: no |rho| reaches p < 0.05" for n in sp4["note"])
@@ -354,7 +347,7 @@ def test_spearman_critical_is_its_own_not_pearsons():
     from afa.analysis.correlations import critical_rho
 
     assert critical_rho(7, method="spearman") == pytest.approx(0.786, abs=5e-4)
-    assert critical_rho(7) == pytest.approx(0.754, abs=5e-4)
+    assert critical_rho(7) == critical_rho(7, method="spearman")
 
 
 def test_headline_rows_are_the_papers_counterparts(corr_inputs):
