@@ -1,0 +1,108 @@
+# The documentation site: `.venv/bin/mkdocs serve` (locally), `.venv/bin/mkdocs build --strict` (CI, .ci/run).
+# Pages live under docs/; every page is in `nav` (a page left out is a warning, so --strict fails).
+site_name: afa
+site_description: Robust visuomotor policies from frozen vision models (Attentive Feature Aggregation), as a Snakemake study
+docs_dir: docs
+site_dir: site
+strict: true
+
+theme:
+  name: material
+  features:
+    - navigation.sections
+    - navigation.top
+    - content.code.copy
+    - search.suggest
+
+validation:
+  omitted_files: warn
+  absolute_links: warn
+  unrecognized_links: warn
+  anchors: warn
+
+# The results snapshots' tables are pages their READMEs name, not pages of the navigation.
+not_in_nav: |
+  table_*.md
+
+nav:
+  - Home: index.md
+  - Quick start: quickstart.md
+  - The study:
+      - The study and its DAG: study.md
+      - The paper's protocol: paper-protocol.md
+      - Configuration: configuration.md
+  - Parts:
+      - Environment and demonstrations: parts/demonstrations.md
+      - The PVR zoo: parts/pvrs.md
+      - Poolings, policy and training: parts/policy.md
+      - Evaluation and domains: parts/evaluation.md
+      - LeRobot baselines: parts/baselines.md
+      - Attention analysis: parts/analysis.md
+  - Results:
+      - The default run: results/default-run.md
+      - The CPU study: results/cpu-study.md
+      - The SO-101 twin (Table II): results/twin.md
+      - "Snapshot: docs/default-run": default-run/README.md
+      - "Snapshot: docs/cpu-study": cpu-study/README.md
+      - "Snapshot: docs/twin-run": twin-run/README.md
+  - Robots:
+      - Real robots (your LeRobot dataset): robots.md
+      - The SO-101 twin: twin.md
+  - Running on a cluster: cluster.md
+  - Reproducibility and faults:
+      - Reruns and faults: faults.md
+  - Development:
+      - Tests, layout and this site: development.md
+      - Benchmarks: benchmarks.md
+      - Design notes: design.md
+  - API reference:
+      - api/index.md
+      - afa.core: api/core.md
+      - afa.io: api/io.md
+      - afa.sim: api/sim.md
+      - afa.pvr: api/pvr.md
+      - afa.policy: api/policy.md
+      - afa.baselines: api/baselines.md
+      - afa.evaluation: api/evaluation.md
+      - afa.analysis: api/analysis.md
+      - afa.report: api/report.md
+      - afa.robots: api/robots.md
+      - afa.doctor: api/doctor.md
+  - Licences: licences.md
+
+markdown_extensions:
+  - admonition
+  - attr_list
+  - tables
+  - toc:
+      permalink: true
+  - pymdownx.details
+  - pymdownx.highlight
+  - pymdownx.superfences
+  - pymdownx.snippets:
+      base_path: ["."]
+      check_paths: true
+
+plugins:
+  - search
+  - mkdocstrings:
+      default_handler: python
+      handlers:
+        python:
+          paths: ["."]
+          options:
+            docstring_style: google
+            # Several docstrings document two parameters in one line ("x, y: ..."), which Google style does
+            # not split; they render as written, so griffe's remarks on them are not build warnings.
+            docstring_options:
+              warnings: false
+            show_source: false
+            show_root_heading: true
+            show_root_full_path: true
+            heading_level: 2
+            members_order: source
+            show_submodules: true
+            merge_init_into_class: true
+            show_signature_annotations: true
+            separate_signature: false
+            show_if_no_docstring: false

@@ -1,0 +1,158 @@
+"""Writes the documentation site's generated parts, so they cannot drift from their sources.
+
+    .venv/bin/python tools/gen_docs.py            # rewrite them in place
+    .venv/bin/python tools/gen_docs.py --check    # exit 1, naming the stale parts (CI, tests/test_docs_site.py)
+
+Each generated part lives between two markers in a page, ``<!-- generated: NAME -->`` and
+``<!-- end generated: NAME -->``; the text around them is written by hand.
+- ``config`` in docs/configuration.md: every key of workflow/schemas/config.schema.yaml (type, allowed
+  values, default, description), one table per top-level section.
+- ``weights`` in docs/parts/pvrs.md: every entry of resources/weights/manifest.yaml (file, where it comes
+  from, whether its sha256 is known).
+
+The rule graph picture (docs/img/rulegraph.svg) is made by ``snakemake --rulegraph`` and graphviz's dot:
+``bash tools/docs_images.sh``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import re
+import sys
+from collections.abc import Callable
+from pathlib import Path
+
+import yaml
+
+ROOT = Path(__file__).resolve().parents[1]
+SCHEMA = ROOT / "workflow" / "schemas" / "config.schema.yaml"
+MANIFEST = ROOT / "resources" / "weights" / "manifest.yaml"
+
+
+def _code(value) -> str:
+    """A value as inline code, in YAML's flow style (what a user writes in a config)."""
+    text = json.dumps(value) if not isinstance(value, str) else value
+    if isinstance(value, (dict, list)):
+        text = yaml.safe_dump(value, default_flow_style=True, width=10_000).strip()
+    elif value is None:
+        text = "null"
+    elif isinstance(value, bool):
+        text = "true" if value else "false"
+    return f"`{text}`"
+
+
+def _cell(text: str) -> str:
+    """Text safe inside a Markdown table cell."""
+    return " ".join(str(text).split()).replace("|", "\\|")
+
+
+def _type(node: dict) -> str:
+    """A key's type and allowed values, in words."""
+    for alt in ("oneOf", "anyOf"):
+        if alt in node:
+            return " or ".join(_type(n) for n in node[alt])
+    kind = node.get("type", "any")
+    kinds = kind if isinstance(kind, list) else [kind]
+    words = " or ".join(str(k) for k in kinds)
+    if "enum" in node:
+        words = "one of " + ", ".join(_code(v) for v in node["enum"])
+    if "pattern" in node:
+        words += f" matching `{node['pattern']}`"
+    bounds = []
+    for key, sign in (("minimum", ">="), ("exclusiveMinimum", ">"), ("maximum", "<="), ("exclusiveMaximum", "<")):
+        if key in node:
+            bounds.append(f"{sign} {node[key]}")
+    if bounds:
+        words += " (" + ", ".join(bounds) + ")"
+    if "array" in kinds:
+        items = node.get("items")
+        if isinstance(items, dict) and items.get("type") != "object":
+            words = "list of " + _type(items)
+        if "minItems" in node or "maxItems" in node:
+            lo, hi = node.get("minItems"), node.get("maxItems")
+            words += f", {lo} items" if lo == hi else f", at least {lo} items" if hi is None else f", {lo}-{hi} items"
+        if node.get("uniqueItems"):
+            words += ", no repeats"
+    return words
+
+
+def _rows(node: dict, prefix: str, required: set[str]) -> list[str]:
+    rows = []
+    for name, sub in node.get("properties", {}).items():
+        key = f"{prefix}{name}"
+        default = _code(sub["default"]) if "default" in sub else ("required" if name in required else "none")
+        rows.append(f"| `{key}` | {_cell(_type(sub))} | {_cell(default)} | {_cell(sub.get('description', ''))} |")
+        if "properties" in sub:
+            rows += _rows(sub, key + ".", set(sub.get("required", [])))
+        items = sub.get("items")
+        if isinstance(items, dict) and items.get("type") == "object":
+            rows += _rows(items, key + "[].", set(items.get("required", [])))
+    return rows
+
+
+def config_part(schema: dict) -> str:
+    """The configuration reference: one table per top-level key of the schema."""
+    head = "| key | type | default | description |\n|---|---|---|---|"
+    out = [f"The schema's own description: {_cell(schema['description'])}", ""]
+    for name, node in schema["properties"].items():
+        out += [f"### `{name}`", "", _cell(node.get("description", "")), "", head]
+        out += _rows({"properties": {name: node}}, "", set(schema.get("required", [])))
+        out.append("")
+    return "\n".join(out).rstrip() + "\n"
+
+
+def weights_part(manifest: dict) -> str:
+    """The weights table: one row per manifest entry."""
+    rows = ["| PVR | file | from | sha256 in the manifest |", "|---|---|---|---|"]
+    for name, entry in manifest.items():
+        where = f"PyPI package `{entry['package']}`" if entry.get("package") else (entry.get("url") or "no link known")
+        if entry.get("hub_id"):
+            where += f"; hub: {entry['hub_id']}"
+        sha = f"`{entry['sha256'][:12]}...`" if entry.get("sha256") else "not known (recorded by the lock on first load)"
+        rows.append(f"| `{name}` | `{entry['file']}` | {_cell(where)} | {sha} |")
+    return "\n".join(rows) + "\n"
+
+
+def _load(path: Path) -> dict:
+    return yaml.safe_load(path.read_text())
+
+
+PARTS: dict[str, tuple[Path, Callable[[], str]]] = {
+    "config": (ROOT / "docs" / "configuration.md", lambda: config_part(_load(SCHEMA))),
+    "weights": (ROOT / "docs" / "parts" / "pvrs.md", lambda: weights_part(_load(MANIFEST))),
+}
+
+
+def render(page: str, name: str, body: str) -> str:
+    """The page with the text between NAME's markers replaced by body."""
+    start, end = f"<!-- generated: {name} -->", f"<!-- end generated: {name} -->"
+    pattern = re.compile(re.escape(start) + r"\n.*?" + re.escape(end), re.S)
+    if not pattern.search(page):
+        raise SystemExit(f"no '{start}' ... '{end}' markers in the page of part {name!r}")
+    note = "<!-- made by tools/gen_docs.py from its source: do not edit by hand -->\n"
+    return pattern.sub(lambda _: f"{start}\n{note}\n{body}\n{end}", page, count=1)
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--check", action="store_true", help="write nothing; exit 1 if a generated part is stale")
+    args = ap.parse_args(argv)
+    stale = []
+    for name, (path, make) in PARTS.items():
+        old = path.read_text()
+        new = render(old, name, make())
+        if new != old:
+            stale.append(f"{path.relative_to(ROOT)} (part {name})")
+            if not args.check:
+                path.write_text(new)
+    if args.check and stale:
+        print("stale generated documentation: " + ", ".join(stale), file=sys.stderr)
+        print("regenerate with: .venv/bin/python tools/gen_docs.py", file=sys.stderr)
+        return 1
+    print(("rewrote: " + ", ".join(stale)) if stale else "generated documentation is up to date")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
