@@ -6,7 +6,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
-__all__ = ["AGG_DOMAINS", "ALL_OOD", "DOMAIN_LABELS", "INTERVALS_NOTE", "FLAG_MARK", "FLAG_NOTE", "agg_domains",
+__all__ = ["AGG_DOMAINS", "ALL_OOD", "DOMAIN_LABELS", "INTERVALS_NOTE", "FLAG_MARK", "FLAG_NOTE", "NO_CI", "agg_domains",
            "pooling_label", "pooling_order", "pvr_label", "fmt_pct", "ci_cell", "md_table"]  # fmt: skip
 
 #: Aggregated domain -> the rollout domains it pools ("ood" is the paper's definition).
@@ -24,8 +24,9 @@ ALL_OOD = "all_ood"
 DOMAIN_LABELS = {"id": "ID", "ood": "OOD", "lighting": "Lighting", "texture": "Texture", "distractors": "Distractors",
                  "camera": "Camera", "combined": "Combined", ALL_OOD: "All OOD"}  # fmt: skip
 INTERVALS_NOTE = (
-    "Intervals: 95% percentile stratified bootstrap, seeds resampled with replacement within each task "
-    "(and within each PVR for averages over PVRs). They cover the run-to-run variation at these tasks, PVRs "
+    "Intervals: 95% percentile stratified bootstrap, seeds resampled with replacement within each task; an "
+    "average over PVRs or a paired difference applies one draw of seeds to every PVR and both poolings (runs "
+    "of one seed share layouts, scenes and action noise). They cover the run-to-run variation at these tasks, PVRs "
     "and rollout counts: the training seed and what is drawn with it (object layouts of every domain, "
     "scenes, action noise). They do not cover the choice of tasks or of PVRs, nor the finite number of "
     "rollouts per run beyond what the seeds show."
@@ -33,7 +34,8 @@ INTERVALS_NOTE = (
 #: Marks an interval that must not be read as certainty (``afa.core.stats.interval_flag``).
 FLAG_MARK = "\u2020"
 FLAG_NOTE = (f"{FLAG_MARK}: the interval is degenerate (every resample gave the same value) or rests on <= 3 "
-             "seeds per task; it shows how few runs there are, not that the value is certain.")  # fmt: skip
+             "seeds per task (too few for a bootstrap interval); it shows how few runs there are, not that the "
+             "value is certain, and does not show a difference.")  # fmt: skip
 
 
 def pvr_label(name: str) -> str:
@@ -85,12 +87,25 @@ def fmt_pct(v: float) -> str:
     return f"{100 * v:.1f}" if np.isfinite(v) else "-"
 
 
-def ci_cell(v: float, lo: float, hi: float, pct: bool = True, flag: str = "") -> str:
-    """``v [lo, hi]`` in percent (or 2 decimals), with :data:`FLAG_MARK` when ``flag`` is set."""
+#: The cell text of a value whose interval is not given (not computable from what the table holds).
+NO_CI = "(no CI)"
+
+
+def ci_cell(v: float, lo: float, hi: float, n_runs: int, pct: bool = True) -> str:
+    """``v [lo, hi]`` in percent (or 2 decimals), with :data:`FLAG_MARK` where the one flagging rule
+    (``afa.core.stats.interval_flag``: <= 3 seeds per task, or a degenerate interval) flags it.
+
+    ``n_runs`` (seeds per task) is required, so that no table prints an interval without that rule. A
+    value without an interval (``lo``/``hi`` NaN) is ``v (no CI)``.
+    """
+    from afa.core.stats import interval_flag
+
     f = fmt_pct if pct else (lambda x: "-" if not np.isfinite(x) else f"{x:.2f}")
     if not np.isfinite(v):
         return "-"
-    return f"{f(v)} [{f(lo)}, {f(hi)}]" + (FLAG_MARK if isinstance(flag, str) and flag else "")
+    if not (np.isfinite(lo) and np.isfinite(hi)):
+        return f"{f(v)} {NO_CI}"
+    return f"{f(v)} [{f(lo)}, {f(hi)}]" + (FLAG_MARK if interval_flag(int(n_runs), lo, hi) else "")
 
 
 def md_table(header: Sequence[str], body: Sequence[Sequence[str]]) -> str:

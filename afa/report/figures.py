@@ -57,7 +57,7 @@ def plot_results(table_csv: str | os.PathLike, out_pdf: str | os.PathLike,
         _legend_and_note(fig, table, domains)
         fig.tight_layout(rect=(0, 0.04, 1, 0.93))
         with atomic_path(out_pdf) as tmp:
-            fig.savefig(tmp)
+            fig.savefig(tmp, metadata={"CreationDate": None})  # no timestamp: the same table gives the same bytes
         plt.close(fig)
 
 

@@ -113,6 +113,8 @@ def _task_rows(m: np.ndarray, tasks: list[str], n_roll: Any, key: dict[str, Any]
 
 def _domain_tables(df: Any, domains: dict[str, tuple[str, ...]], reps: int, seed: int) -> tuple[list, ...]:
     """Rows of the success, per-task, paired and averages tables, domain by domain."""
+    import pandas as pd
+
     pvrs = list(dict.fromkeys(df["pvr"]))
     poolings = pooling_order(df["pooling"])
     random_init = df.groupby("pvr")["random_init"].first().to_dict()
@@ -122,10 +124,10 @@ def _domain_tables(df: Any, domains: dict[str, tuple[str, ...]], reps: int, seed
     for domain, parts in domains.items():
         runs = _run_success(df, parts)
         have = set(runs.index.droplevel(["task", "seed"]))
-        mats: dict[tuple[str, str], np.ndarray] = {}
+        mats: dict[tuple[str, str], Any] = {}  # (pvr, pooling) -> success, index seed, columns task: joined by label
         for pvr, pooling in ((p, q) for p in pvrs for q in poolings if (p, q) in have):
-            m, tasks, _ = _score_matrix(runs, pvr, pooling)
-            mats[(pvr, pooling)] = m
+            m, tasks, seeds = _score_matrix(runs, pvr, pooling)
+            mats[(pvr, pooling)] = pd.DataFrame(m, index=seeds, columns=tasks)
             key = dict(pvr=pvr, label=labels[pvr], random_init=bool(random_init[pvr]), pooling=pooling, domain=domain)
             rows.append(_success_row(m, key, reps, seed))
             task_rows += _task_rows(m, tasks, runs.loc[(pvr, pooling)]["n_rollouts"], key)
@@ -190,12 +192,12 @@ def aggregate(
     return table
 
 
-def _success_body(table: Any, domains: Sequence[str], value: str, lo: str, hi: str, flagged: bool) -> list[list[str]]:
+def _success_body(table: Any, domains: Sequence[str], value: str, lo: str, hi: str) -> list[list[str]]:
     body = []
     for (_pvr, pooling), g in table.groupby(["pvr", "pooling"], sort=False):
         g = g.set_index("domain")
         first = g.iloc[0]
-        cells = [ci_cell(g.loc[d, value], g.loc[d, lo], g.loc[d, hi], flag=g.loc[d, "flag"] if flagged else "")
+        cells = [ci_cell(g.loc[d, value], g.loc[d, lo], g.loc[d, hi], g.loc[d, "n_runs"])
                  if d in g.index else "-" for d in domains]  # fmt: skip
         body.append([display_label(first["label"], bool(first["random_init"])), pooling_label(pooling), *cells])
     return body
@@ -217,9 +219,9 @@ def _table_markdown(table: Any, reps: int, agg: dict[str, tuple[str, ...]]) -> s
     pooled = (
         "\n## Beside it: pooled IQM over all seeds x tasks entries (rliable's; not the paper's statistic: it can "
         "trim whole easy or hard tasks) [95% CI, the same draws]\n\n"
-        + md_table(head, _success_body(table, domains, "iqm_pooled", "pooled_low", "pooled_high", False))
+        + md_table(head, _success_body(table, domains, "iqm_pooled", "pooled_low", "pooled_high"))
     )
-    return intro + md_table(head, _success_body(table, domains, "iqm", "ci_low", "ci_high", True)) + pooled
+    return intro + md_table(head, _success_body(table, domains, "iqm", "ci_low", "ci_high")) + pooled
 
 
 def _per_task_markdown(per_task: Any) -> str:

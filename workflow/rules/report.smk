@@ -6,7 +6,8 @@ localrules:
 rule report:
     """Success per (PVR, pooling, domain): IQM per task averaged across tasks (the paper's) with 95%
     stratified-bootstrap intervals, the pooled IQM beside it; paired differences AFA - raw PVR, SS, TL; the
-    averages over PVRs; the capacity of each policy; Fig. 4."""
+    averages over PVRs; the capacity of each policy; Fig. 4; the raw per-run results (reports/runs.csv), from
+    which `python -m afa.report rerender` re-renders the success tables and Fig. 4 of a snapshot."""
     input:
         rollouts=all_rollouts(),
         policies=report_policies(),
@@ -17,6 +18,7 @@ rule report:
         per_task_md="reports/table_success_per_task.md",
         paired="reports/table_success_paired.csv",
         averages="reports/table_success_averages.csv",
+        runs="reports/runs.csv",
         capacity="reports/table_capacity.md",
         capacity_csv="reports/table_capacity.csv",
         fig=report(
