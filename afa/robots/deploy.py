@@ -187,8 +187,9 @@ def make_so101(port: str, cameras: Mapping[str, int | str], width: int | None, h
 def _parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="python -m afa.robots.deploy", description=__doc__.split("\n\n")[0])
     p.add_argument("--policy", required=True, help="policy.pt trained on an imported LeRobot dataset")
-    p.add_argument("--robot", choices=("so101", "twin"), default="so101",
-                   help="so101: the follower on --port; twin: the simulated SO-101 (afa.robots.twin)")
+    p.add_argument("--robot", choices=("so101", "twin", "kuka"), default="so101",
+                   help="so101: the follower on --port; twin: the simulated SO-101 (afa.robots.twin); kuka: the "
+                   "simulated KUKA iiwa 14 pushing twin (afa.robots.kuka_twin)")
     p.add_argument("--port", default=None, help="serial port of the SO-101 follower, e.g. /dev/ttyACM0")
     p.add_argument("--robot-id", default="afa_so101", help="LeRobot calibration id of the arm")
     p.add_argument("--camera-index", default="0",
@@ -198,7 +199,8 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("--domain", default="id", help="twin: scene domain (id, distractors, lighting, ood)")
     p.add_argument("--seed", type=int, default=0, help="twin: scene seed")
     p.add_argument("--rollout", type=int, default=0, help="twin: scene rollout index")
-    p.add_argument("--steps", type=int, default=None, help="stop after this many steps (default: Ctrl-C; twin: 60)")
+    p.add_argument("--steps", type=int, default=None,
+                   help="stop after this many steps (default: Ctrl-C; twin: 60; kuka: 150)")
     p.add_argument("--dry-run", action="store_true", help="print actions, never send them")
     p.add_argument("--margin", type=float, default=0.0, help="widen the training action range by this fraction")
     p.add_argument("--max-step", type=float, default=None, help="largest move per step from the present position")
@@ -217,6 +219,12 @@ def main(argv: list[str] | None = None) -> None:
         size = {k: v for k, v in (("height", a.height), ("width", a.width)) if v}
         robot = make_twin(a.domain, a.seed, a.rollout, cameras=runner.cameras, **size)
         steps, pace = a.steps or 60, {"sleep": lambda _s: None, "clock": lambda: 0.0}  # simulated time
+    elif a.robot == "kuka":
+        from afa.robots.kuka_twin import make_kuka_twin
+
+        size = {k: v for k, v in (("height", a.height), ("width", a.width)) if v}
+        robot = make_kuka_twin(a.domain, a.seed, a.rollout, cameras=runner.cameras, **size)
+        steps, pace = a.steps or 150, {"sleep": lambda _s: None, "clock": lambda: 0.0}  # simulated time
     else:
         if not a.port:
             raise SystemExit("--port is required with --robot so101 (the follower's serial port)")
@@ -229,8 +237,8 @@ def main(argv: list[str] | None = None) -> None:
     runner.check_robot(robot)
     log.info("running %s on %s at %d fps%s", a.policy, a.robot, runner.fps, " (dry run)" if a.dry_run else "")
     run_loop(robot, runner, runner.fps, steps, dry_run=a.dry_run, **pace)
-    if a.robot == "twin" and robot.result is not None:
-        print(f"twin {a.domain} seed {a.seed} rollout {a.rollout}: {robot.result}")
+    if a.robot in ("twin", "kuka") and robot.result is not None:
+        print(f"{a.robot} {a.domain} seed {a.seed} rollout {a.rollout}: {robot.result}")
 
 
 if __name__ == "__main__":
