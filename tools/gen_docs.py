@@ -43,8 +43,13 @@ def _code(value) -> str:
 
 
 def _cell(text: str) -> str:
-    """Text safe inside a Markdown table cell."""
-    return " ".join(str(text).split()).replace("|", "\\|")
+    """Text safe inside a Markdown table cell: one line; outside code spans, pipes escaped and no HTML tags
+    (``<repo_id>`` would otherwise vanish as an unknown tag). Inside code spans Python-Markdown's tables
+    split on no pipe, and an escape would show."""
+    parts = " ".join(str(text).split()).split("`")
+    safe = (p.replace("|", "\\|").replace("<", "&lt;").replace(">", "&gt;") for p in parts[::2])
+    parts[::2] = list(safe)
+    return "`".join(parts)
 
 
 def _type(node: dict) -> str:
@@ -68,10 +73,11 @@ def _type(node: dict) -> str:
     if "array" in kinds:
         items = node.get("items")
         if isinstance(items, dict) and items.get("type") != "object":
-            words = "list of " + _type(items)
+            words = "list of " + _type(items).replace("one of ", "values from ", 1)
         if "minItems" in node or "maxItems" in node:
             lo, hi = node.get("minItems"), node.get("maxItems")
-            words += f", {lo} items" if lo == hi else f", at least {lo} items" if hi is None else f", {lo}-{hi} items"
+            n = "item" if (hi if lo is None else lo) == 1 else "items"
+            words += f", {lo} {n}" if lo == hi else f", at least {lo} {n}" if hi is None else f", {lo}-{hi} items"
         if node.get("uniqueItems"):
             words += ", no repeats"
     return words
@@ -91,14 +97,25 @@ def _rows(node: dict, prefix: str, required: set[str]) -> list[str]:
     return rows
 
 
+def _nested(node: dict) -> bool:
+    """A section with keys of its own (a mapping, or a list of mappings)."""
+    return "properties" in node or (isinstance(node.get("items"), dict) and "properties" in node["items"])
+
+
 def config_part(schema: dict) -> str:
-    """The configuration reference: one table per top-level key of the schema."""
+    """The configuration reference: the top-level scalars and lists in one table, then one table per section."""
     head = "| key | type | default | description |\n|---|---|---|---|"
-    out = [f"The schema's own description: {_cell(schema['description'])}", ""]
-    for name, node in schema["properties"].items():
-        out += [f"### `{name}`", "", _cell(node.get("description", "")), "", head]
-        out += _rows({"properties": {name: node}}, "", set(schema.get("required", [])))
-        out.append("")
+    required = set(schema.get("required", []))
+    props = schema["properties"]
+    out = [f"The schema's own description: {_cell(schema['description'])}", "", "### Top-level keys", "", head]
+    out += _rows({"properties": {k: v for k, v in props.items() if not _nested(v)}}, "", required)
+    for name, node in props.items():
+        if _nested(node):
+            kind = " A list of entries, each with the keys below." if "items" in node else ""
+            out += ["", f"### `{name}`", "", _cell(node.get("description", "")) + kind, "", head]
+            out += _rows(node, f"{name}.", set(node.get("required", [])))
+            if isinstance(node.get("items"), dict):
+                out += _rows(node["items"], f"{name}[].", set(node["items"].get("required", [])))
     return "\n".join(out).rstrip() + "\n"
 
 
