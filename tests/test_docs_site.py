@@ -45,7 +45,8 @@ def test_generated_parts_are_up_to_date():
 
 
 def test_every_schema_key_is_on_the_configuration_page():
-    """An independent reading of the schema: every key path appears in the page's tables."""
+    """An independent reading of the schema: every key path is a row of the page's tables, or the heading of its
+    section."""
     schema = yaml.safe_load((ROOT / "workflow" / "schemas" / "config.schema.yaml").read_text())
     page = (DOCS / "configuration.md").read_text()
 
@@ -56,7 +57,7 @@ def test_every_schema_key_is_on_the_configuration_page():
             if isinstance(sub.get("items"), dict):
                 yield from keys(sub["items"], f"{prefix}{name}[].")
 
-    missing = [k for k in keys(schema, "") if f"| `{k}` |" not in page]
+    missing = [k for k in keys(schema, "") if f"| `{k}` |" not in page and f"\n### `{k}`\n" not in page]
     assert not missing, f"keys of the schema missing from docs/configuration.md: {missing}"
 
 
