@@ -25,6 +25,7 @@ include: "workflow/rules/report.smk"
 include: "workflow/rules/lerobot.smk"
 include: "workflow/rules/baselines.smk"
 include: "workflow/rules/twin.smk"
+include: "workflow/rules/kuka.smk"
 include: "workflow/rules/fingerprint.smk"
 
 

@@ -442,3 +442,44 @@ def twin_eval_csvs():
         for pooling in TWIN["poolings"]
         for domain in TWIN["domains"]
     ]
+
+
+# ---- KUKA iiwa 14 pushing twin (kuka:, docs/kuka.md; rules in kuka.smk) -------------------------------
+KUKA = config["kuka"]
+KUKA_NAME = "kuka_push"
+KUKA_SPLIT_RE = f"{KUKA_NAME}(-test)?"
+
+
+def kuka_entry():
+    """The real_datasets-style entry of the pushing twin's recording (built at job time)."""
+    n, held = KUKA["demos"], KUKA["test_demos"]
+    views = {"top": ["top"], "front": ["front"], "both": ["top", "front"]}
+    keys = [f"observation.images.{v}" for v in views[KUKA["camera"]]]
+    return {
+        "name": KUKA_NAME,
+        "root": f"results/kuka/{KUKA_NAME}",
+        "camera": keys if len(keys) > 1 else keys[0],
+        "fps": 10,
+        "masks": KUKA["camera"] == "top",
+        "train_episodes": list(range(n - held)),
+        "test_episodes": list(range(n - held, n)),
+    }
+
+
+def kuka_keys(*keys):
+    """The kuka config's ``keys`` only, as a rule's params: a change to another key reruns nothing of it."""
+    return {k: KUKA[k] for k in keys}
+
+
+def kuka_import_params(wildcards):
+    split = "test" if wildcards.kuka_split.endswith("-test") else "train"
+    return {"entry": kuka_entry(), "split": split}
+
+
+def kuka_eval_csvs():
+    return [
+        f"results/kuka/eval/{pvr}/{pooling}/{domain}.csv"
+        for pvr in PVRS
+        for pooling in KUKA["poolings"]
+        for domain in KUKA["domains"]
+    ]

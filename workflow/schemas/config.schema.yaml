@@ -287,6 +287,26 @@ properties:
       actions: {description: "What the policies predict: the joint targets (absolute, normalised per joint to [-1, 1]) or each target's offset from the present joint state (relative; deployment adds the state back and clamps to the targets' range).", type: string, enum: [absolute, relative], default: absolute}
       attention_frames: {description: "Frames of the expert's trajectory in one evaluation scene per domain (rollout 0 at the first seed) on which reports/fig_attention_twin.pdf draws each policy's attention.", type: integer, minimum: 1, default: 4}
       bootstrap_reps: {description: Stratified-bootstrap resamples of the table's intervals., type: integer, minimum: 100, default: 2000}
+  kuka:
+    description: >-
+      The simulated KUKA LBR iiwa 14 planar-pushing twin, Table II's second column (docs/kuka.md; target `kuka`):
+      expert demonstrations recorded through LeRobot's writer, trained on through the real branch, evaluated in
+      closed loop through afa.robots.deploy (--robot kuka).
+    type: object
+    additionalProperties: false
+    default: {}
+    properties:
+      demos: {description: "Expert demonstrations recorded (in domain: no distractors, the default light).", type: integer, minimum: 1, default: 60}
+      test_demos: {description: Of those, the last ones held out of training (offline action error only)., type: integer, minimum: 0, default: 0}
+      image_size: {description: "Both cameras' frame size [height, width] (the PVR resizes to its input).", type: array, items: {type: integer, minimum: 16}, minItems: 2, maxItems: 2, default: [224, 224]}
+      camera: {description: "The cameras the policies see: top (top-down), front (across the table), or both side by side.", type: string, enum: [top, front, both], default: top}
+      poolings: {description: "Poolings compared (Table II: the PVR's own feature, global, against afa).", type: array, items: {type: string}, default: [global, afa]}
+      domains: {description: "Evaluation domains: id, distractors, lighting, ood (distractors + lighting).", type: array, items: {type: string, enum: [id, distractors, lighting, ood]}, default: [id, ood]}
+      episodes: {description: "Closed-loop episodes per (policy seed, domain) (the paper: 10 in domain, 16 out of domain).", type: integer, minimum: 1, default: 20}
+      max_steps: {description: Control steps per episode at 10 fps (the expert needs ~70)., type: integer, minimum: 1, default: 150}
+      demo_max_steps: {description: Control steps an expert episode may take before it is discarded., type: integer, minimum: 10, default: 150}
+      video: {description: "true: the cameras as AV1 videos (lerobot-record's default); false: lossless PNG frames (the frames the twin renders when deployed).", type: boolean, default: false}
+      bootstrap_reps: {description: Stratified-bootstrap resamples of the table's intervals., type: integer, minimum: 100, default: 2000}
   cluster:
     description: >-
       Where jobs go on a SLURM cluster, and the most any one job may ask for (workflow/rules/resources.smk).
