@@ -3,7 +3,7 @@
 The URDF and its meshes are committed unchanged (``resources/kuka_iiwa/LICENSES.md``: source, licence,
 checksums). MuJoCo's URDF reader finds the meshes only when told where they are, so ``arm_spec`` puts a
 ``<mujoco><compiler meshdir=... discardvisual="false"/></mujoco>`` element right after the ``<robot>`` tag of
-the text it reads (the file stays as shipped). The result: 7 hinge joints ``lbr_iiwa_joint_1..7``, 8 links,
+the text it reads, and names the unnamed visual and collision elements (the file stays as shipped). The result: 7 hinge joints ``lbr_iiwa_joint_1..7``, 8 links,
 8 meshes (14,758 faces: cheap to draw, unlike the SO-101's 322,564).
 """
 
@@ -40,7 +40,8 @@ def urdf_text() -> str:
     out, n = re.subn(r"(<robot[^>]*>)", lambda m: m.group(1) + element, text, count=1)
     if n != 1:
         raise ValueError(f"{d / 'model.urdf'} has no <robot> tag")
-    return out
+    count = iter(range(10_000))  # the URDF's geoms are unnamed: MuJoCo would warn once for each
+    return re.sub(r"<(visual|collision)>", lambda m: f'<{m.group(1)} name="{m.group(1)}{next(count)}">', out)
 
 
 def arm_spec() -> Any:
