@@ -23,7 +23,8 @@ from afa.io.common import atomic_path, parse_bool, require_file
 from afa.io.metrics import METRICS
 
 __all__ = ["CORRELATION_COLUMNS", "GROUPS", "GROUP_LABELS", "GROUP_COLORS", "SCOPES", "SCOPE_LABELS",
-           "pvr_has_attention", "correlation_points", "correlations", "critical_rho", "PAPER_RHO", "HEADLINE"]
+           "pvr_has_attention", "correlation_points", "correlations", "critical_rho", "rerender_table", "PAPER_RHO",
+           "HEADLINE"]
 
 CORRELATION_COLUMNS: tuple[str, ...] = (
     "scope", "group", "metric", "metric_domain", "success_domain", "method", "n", "rho", "lo", "hi", "ci_method", "p",
@@ -253,3 +254,32 @@ def _markdown(df: Any) -> str:
         if sub.empty:
             lines.append("| (no points: no metric file matched the success table) | | | | | | | | | |")
     return "\n".join(lines) + "\n"
+
+
+def rerender_table(csv_path: str | os.PathLike, md_path: str | os.PathLike) -> Any:
+    """Rewrite a committed correlation table's critical values (and its Markdown) by the permutation test's rule.
+
+    For a snapshot without its metric tables: with n <= 4 points no ordering reaches p < 0.05 in an exact
+    permutation test (the smallest p is 2 / n! >= 1/12), whatever the data, so those rows' critical value is
+    none; a Pearson row of more points needs the points themselves and is refused.
+
+    Raises:
+        ValueError: a Pearson row with n >= 5 (re-run the analysis instead).
+    """
+    import pandas as pd
+
+    df = pd.read_csv(csv_path)
+    n = df["n"].astype(int)
+    defined = np.isfinite(df["rho"].astype(float))
+    bad = df[defined & (n >= 5) & (df["method"] == "pearson")]
+    if len(bad):
+        raise ValueError(f"{csv_path}: {len(bad)} Pearson rows of >= 5 points; their permutation critical value "
+                         "needs the points: re-run rule correlations")  # fmt: skip
+    few = defined & (n >= 3) & (n <= 4)
+    df.loc[few, "critical"] = math.nan
+    df.loc[few & (n < FEW_POINTS), "note"] = [f"only {k} points: no |rho| reaches p < 0.05" for k in n[few]]
+    with atomic_path(csv_path) as tmp:
+        df.to_csv(tmp, index=False)
+    with atomic_path(md_path) as tmp:
+        Path(tmp).write_text(_markdown(df))
+    return df

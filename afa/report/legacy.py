@@ -19,10 +19,19 @@ import numpy as np
 from afa.core import stats
 from afa.io import atomic_path
 
-__all__ = ["WITHDRAWN", "rerender_tables"]
+__all__ = ["WITHDRAWN", "RERENDER_NOTE", "rerender_tables"]
 
 #: The flag of an interval that was withdrawn.
 WITHDRAWN = "interval withdrawn: drawn per PVR independently, not redrawable without the raw runs"
+#: What a table re-rendered from its CSVs says of itself.
+RERENDER_NOTE = (
+    "\nRe-rendered from this snapshot's committed CSVs (`python -m afa.report rerender SNAPSHOT --from-tables`): "
+    "the snapshot kept no raw per-run results. Flags by the current rule. (no CI): the interval of an average "
+    "over several PVRs is withdrawn; it had been drawn for each PVR independently, which is too narrow where "
+    "the PVRs' runs share seeds (layouts, scenes, action noise), and cannot be redrawn with one shared draw "
+    "without the runs. The values themselves (means of per-PVR values) are exact; single-PVR intervals are "
+    "unchanged (one PVR's draws are the same).\n"
+)
 _PAIRED_CI = ("ci_low", "ci_high", "ratio_low", "ratio_high")
 _AVERAGE_CI = ("ci_low", "ci_high", "mean_low", "mean_high")
 
@@ -87,12 +96,13 @@ def rerender_tables(snapshot: Path, out: Path, reps: int, paths: dict[str, str |
     present = list(dict.fromkeys(table["domain"]))
     agg = {d: AGG_DOMAINS[d] for d in AGG_DOMAINS if d in present}
     if ALL_OOD in present:
-        agg[ALL_OOD] = tuple(d for d in present if d not in ("id", "ood", ALL_OOD))
+        agg[ALL_OOD] = tuple(sorted(d for d in present if d not in ("id", "ood", ALL_OOD)))  # as agg_domains
     for key, df in (("out_csv", table), ("out_paired_csv", paired), ("out_averages_csv", averages),
                     ("out_per_task_csv", per_task)):  # fmt: skip
         _write_csv(df, Path(paths[key]))
     with atomic_path(paths["out_md"]) as tmp:
-        Path(tmp).write_text(_table_markdown(table, reps, agg) + paired_markdown(paired) + averages_markdown(averages))
+        Path(tmp).write_text(_table_markdown(table, reps, agg) + paired_markdown(paired) + averages_markdown(averages)
+                             + RERENDER_NOTE)  # fmt: skip
     with atomic_path(paths["out_per_task_md"]) as tmp:
         Path(tmp).write_text(_per_task_markdown(per_task))
     plot_results(paths["out_csv"], paths["out_fig"])

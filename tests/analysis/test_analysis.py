@@ -555,3 +555,21 @@ def test_analysis_frames_equal_a_full_length_expert_replay(tmp_path):
                 solved = solved or ok
     np.testing.assert_array_equal(fr["images"], np.stack(want_images))
     assert list(fr["solved"]) == want_solved
+
+
+def test_rerender_table_drops_the_t_table_critical_of_few_points(tmp_path):
+    """A committed table's Pearson rows of 3 points said 'needs |rho| >= 0.997'; the exact test can't reach it."""
+    from afa.analysis.correlations import CORRELATION_COLUMNS, rerender_table
+
+    row = dict.fromkeys(CORRELATION_COLUMNS, "") | {"scope": "vit", "group": "afa", "metric": "mass",
+                                                     "metric_domain": "demo", "method": "pearson", "n": 3, "rho": 0.75,
+                                                     "p": 0.5, "critical": 0.997,
+                                                     "note": "only 3 points: p < 0.05 needs |rho| >= 0.997"}  # fmt: skip
+    csv_path, md = tmp_path / "c.csv", tmp_path / "c.md"
+    pd.DataFrame([row]).to_csv(csv_path, index=False)
+    out = rerender_table(csv_path, md)
+    assert np.isnan(out["critical"].iloc[0]) and out["note"].iloc[0] == "only 3 points: no |rho| reaches p < 0.05"
+    assert "0.997" not in md.read_text() and "0.997" not in csv_path.read_text()
+    pd.DataFrame([row | {"n": 6}]).to_csv(csv_path, index=False)
+    with pytest.raises(ValueError, match="needs the points"):
+        rerender_table(csv_path, md)
