@@ -115,6 +115,14 @@ def test_tiny_end_to_end_run(tiny_run):
     paired = pd.read_csv(tmp_path / "reports" / "table_success_paired.csv")
     assert set(paired["pvr"]) == {"efficientnet_lite0", "random_vit_t16"} and "ood" in set(paired["domain"])
     assert (tmp_path / "reports" / "table_success_averages.csv").is_file()
+    # the raw per-run results: every rollout, and the success tables re-render from them byte for byte
+    from afa.report.snapshot import SUCCESS_FILES, rerender
+
+    runs = pd.read_csv(tmp_path / "reports" / "runs.csv", keep_default_na=False)
+    assert runs["commit"].str.len().gt(0).all() and set(runs["pvr"]) >= {"efficientnet_lite0", "lerobot"}
+    rerender(tmp_path / "reports", tmp_path / "rerendered")
+    for name in SUCCESS_FILES.values():
+        assert (tmp_path / "rerendered" / name).read_bytes() == (tmp_path / "reports" / name).read_bytes(), name
     metric_table = pd.read_csv(next((tmp_path / "results/analysis/metrics").rglob("*.csv")))
     assert "mass_distractors" in metric_table.columns
     # the study's four poolings, and LeRobot's ACT under its own pseudo-PVR
