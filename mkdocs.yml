@@ -6,6 +6,10 @@ docs_dir: docs
 site_dir: site
 strict: true
 
+# Lists and code fences right after a paragraph line render as on GitHub (tools/mkdocs_hooks.py).
+hooks:
+  - tools/mkdocs_hooks.py
+
 theme:
   name: material
   features:
@@ -36,6 +40,7 @@ nav:
       - The PVR zoo: parts/pvrs.md
       - Poolings, policy and training: parts/policy.md
       - Evaluation and domains: parts/evaluation.md
+      - Statistics: statistics.md
       - LeRobot baselines: parts/baselines.md
       - Attention analysis: parts/analysis.md
   - Results:

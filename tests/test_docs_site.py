@@ -5,6 +5,7 @@ page, and the README stays the short entry point it is meant to be. ``mkdocs bui
 from __future__ import annotations
 
 import re
+import runpy
 import subprocess
 import sys
 from pathlib import Path
@@ -110,3 +111,11 @@ def test_readme_is_short_and_opens_with_the_two_commands():
         "bash tools/install.sh && .venv/bin/python -m pytest -q",
     ]
     assert "bash tools/install.sh && .venv/bin/python -m pytest -q" in (ROOT / ".ci" / "run").read_text()
+
+
+def test_hook_separates_lists_and_fences_from_a_paragraph_as_github_does():
+    fix = runpy.run_path(str(ROOT / "tools" / "mkdocs_hooks.py"))["blank_lines_before_blocks"]
+    page = "Intro:\n- a\n  more\n- b\n\nText\n```bash\nx\n- not an item\n```\n1. one\n## Head\n- c\n"
+    assert fix(page) == (
+        "Intro:\n\n- a\n  more\n- b\n\nText\n\n```bash\nx\n- not an item\n```\n1. one\n## Head\n- c\n"
+    )
