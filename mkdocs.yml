@@ -53,6 +53,7 @@ nav:
   - Robots:
       - Real robots (your LeRobot dataset): robots.md
       - The SO-101 twin: twin.md
+      - The KUKA pushing twin: kuka.md
   - Running on a cluster: cluster.md
   - Reproducibility and faults:
       - Reruns and faults: faults.md
