@@ -483,3 +483,17 @@ def kuka_eval_csvs():
         for pooling in KUKA["poolings"]
         for domain in KUKA["domains"]
     ]
+
+
+def kuka_fig_strips():
+    """(label, strip) of the first PVR's policies in the Fig. 7 counterpart's domain: ood if evaluated (its light
+    is changed, as in the paper's figure), else the last domain."""
+    domain = "ood" if "ood" in KUKA["domains"] else KUKA["domains"][-1]
+    label = {"global": "PVR", "afa": "PVR+AFA"}
+    return domain, [
+        (
+            f"{PVRS[0]} {label.get(p, p)}, {domain} episode 0",
+            f"results/kuka/strips/{PVRS[0]}/{p}/{domain}.png",
+        )
+        for p in KUKA["poolings"]
+    ]
