@@ -56,6 +56,7 @@ nav:
       - The KUKA pushing twin: kuka.md
   - Running on a cluster: cluster.md
   - Reproducibility and faults:
+      - "Reproducibility: the same bits": reproducibility.md
       - Reruns and faults: faults.md
   - Development:
       - Tests, layout and this site: development.md
