@@ -7,23 +7,24 @@
 # Sized from measured per-step costs for <= 60 minutes on 2 cores (README: the estimate and what was run).
 pvrs: [efficientnet_lite0]
 poolings: [global, afa]
-seeds: [0]
+seeds: [0, 1, 2]
 features:
   batch_size: 32
   device: auto
 train:
-  steps: 3000
+  steps: 10000        # the privileged rung of reports/twin_diagnostics.md: 3,000 steps underfit (docs/twin-run)
   batch_size: 64
   lr: 0.0003
   warmup_steps: 200
   weight_decay: 0.0
-  hidden: [256, 256]
+  hidden: [256, 256, 256]   # the paper's 4 Linear layers
+  eval_every: 500
   action_std: 0.1
   multi_seed: true
   device: auto
 twin:
-  demos: 60
-  test_demos: 0
+  demos: 70           # 60 to train on (the paper's count) + test_demos held out for the curves and the ladder
+  test_demos: 10
   image_size: [224, 224]
   camera: top
   poolings: [global, afa]

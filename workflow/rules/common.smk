@@ -435,6 +435,44 @@ def twin_import_params(wildcards):
     return {"entry": twin_entry(), "split": split}
 
 
+def twin_train_inputs(wildcards):
+    """The twin's training features and demos, and with twin.test_demos > 0 the held-out demonstrations
+    (their own layouts), whose loss the training curve records (``val_loss``); they are never trained on.
+    """
+    base = f"results/features/{wildcards.pvr}/{TWIN_NAME}.h5"
+    out = {"features": base, "demos": f"results/demos/{TWIN_NAME}.h5"}
+    if TWIN["test_demos"] > 0:
+        out["val_features"] = f"results/features/{wildcards.pvr}/{TWIN_NAME}-test.h5"
+        out["val_demos"] = f"results/demos/{TWIN_NAME}-test.h5"
+    return out
+
+
+def twin_diagnostics_inputs(wildcards):
+    """What the ladder reads: the recording, both splits' demos and features (first PVR), every seed's
+    policies and the in-domain rollouts (the held-out closed loop)."""
+    if TWIN["test_demos"] < 1:
+        raise ValueError(
+            "twin_diagnostics needs held-out demonstrations: set twin.test_demos >= 1 "
+            "(config/so101-twin.yaml holds 10 of its 70)"
+        )
+    pvr = PVRS[0]
+    return {
+        "dataset": "results/twin/so101_twin/meta/info.json",
+        "demos": f"results/demos/{TWIN_NAME}.h5",
+        "test_demos": f"results/demos/{TWIN_NAME}-test.h5",
+        "features": f"results/features/{pvr}/{TWIN_NAME}.h5",
+        "test_features": f"results/features/{pvr}/{TWIN_NAME}-test.h5",
+        "policies": [
+            f"results/policies/{pvr}/{pooling}/{TWIN_NAME}/seed{s}/policy.pt"
+            for pooling in TWIN["poolings"]
+            for s in SEEDS
+        ],
+        "evals": [
+            f"results/twin/eval/{pvr}/{pooling}/id.csv" for pooling in TWIN["poolings"]
+        ],
+    }
+
+
 def twin_eval_csvs():
     return [
         f"results/twin/eval/{pvr}/{pooling}/{domain}.csv"

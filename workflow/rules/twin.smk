@@ -73,6 +73,8 @@ use rule features as twin_features with:
 
 
 use rule real_train as twin_train with:
+    input:
+        unpack(twin_train_inputs),
     log:
         "logs/twin_train/{pvr}/{pooling}/{real}.log",
     benchmark:
@@ -180,3 +182,34 @@ rule fig_attention_twin:
         frames=TWIN["attention_frames"],
     script:
         "../scripts/fig_attention_twin.py"
+
+
+rule twin_diagnostics:
+    """The twin's diagnostic ladder (fit, closed loop on training layouts, privileged and proprioception-only
+    policies, probes, sensitivity to the image): reports/twin_diagnostics.md."""
+    input:
+        unpack(twin_diagnostics_inputs),
+    output:
+        md="reports/twin_diagnostics.md",
+        csv="reports/twin_diagnostics.csv",
+        png="reports/twin_diagnostics.png",
+    log:
+        "logs/twin_diagnostics.log",
+    benchmark:
+        "benchmarks/twin_diagnostics.tsv"
+    conda:
+        "../envs/afa.yaml"
+    threads: 1
+    resources:
+        mem_mb=8000,
+        runtime=120,
+    params:
+        code=code_hash("twin_diagnostics.py"),
+        train=config["train"],
+        poolings=TWIN["poolings"],
+        twin=twin_keys(
+            "image_size", "max_steps", "demo_max_steps", "diagnostics_layouts"
+        ),
+        weights_dir=config["weights_dir"],
+    script:
+        "../scripts/twin_diagnostics.py"

@@ -274,7 +274,7 @@ properties:
     default: {}
     properties:
       demos: {description: "Expert demonstrations recorded (the paper: 60, without distractors).", type: integer, minimum: 1, default: 60}
-      test_demos: {description: Of those, the last ones held out of training (offline action error only)., type: integer, minimum: 0, default: 0}
+      test_demos: {description: "Of those, the last ones held out of training: their loss is the training curve's val_loss, and reports/twin_diagnostics.md (which needs >= 1) measures on them.", type: integer, minimum: 0, default: 0}
       image_size: {description: "Both cameras' frame size [height, width] (the PVR resizes to its input).", type: array, items: {type: integer, minimum: 16}, minItems: 2, maxItems: 2, default: [224, 224]}
       camera: {description: "The cameras the policies see: top (the paper's top-down view), wrist, or both (the paper's two views: side by side, each encoded by the PVR on its own, the two token grids one token set; docs/paper-protocol.md).", type: string, enum: [top, wrist, both], default: top}
       poolings: {description: "Poolings compared (Table II: the PVR's own feature, global, against afa).", type: array, items: {type: string}, default: [global, afa]}
@@ -286,6 +286,7 @@ properties:
       video: {description: "How the dataset stores both cameras: true, AV1 videos as lerobot-record does by default; false, lossless PNG frames (lerobot-record --dataset.video=false), so that the policies train on the frames the twin renders when deployed (README \"SO-101 twin\": the codec moves frozen features of clean renders further than a change of layout does).", type: boolean, default: true}
       actions: {description: "What the policies predict: the joint targets (absolute, normalised per joint to [-1, 1]) or each target's offset from the present joint state (relative; deployment adds the state back and clamps to the targets' range).", type: string, enum: [absolute, relative], default: absolute}
       attention_frames: {description: "Frames of the expert's trajectory in one evaluation scene per domain (rollout 0 at the first seed) on which reports/fig_attention_twin.pdf draws each policy's attention.", type: integer, minimum: 1, default: 4}
+      diagnostics_layouts: {description: "Training layouts on which reports/twin_diagnostics.md (target twin_diagnostics) re-runs each pooling's seed-0 policy in closed loop, and the privileged and proprioception-only policies.", type: integer, minimum: 1, default: 10}
       bootstrap_reps: {description: Stratified-bootstrap resamples of the table's intervals., type: integer, minimum: 100, default: 2000}
   kuka:
     description: >-

@@ -28,8 +28,11 @@ __all__ = ["FPS", "CONTROL_DT", "LIFT_HEIGHT", "HOME_DEG", "TwinSim", "score_of"
 FPS = 10
 CONTROL_DT = 1.0 / FPS
 LIFT_HEIGHT = 0.03
-#: Start pose (LeRobot units): grasp point 9 cm above the table near the base, pointing down, jaws open.
-HOME_DEG: tuple[float, ...] = (8.0, -30.0, 25.0, 94.0, 100.0, 60.0)
+#: Start pose (LeRobot units): the arm drawn in towards its base, the grasp point 13 cm out and 9 cm above the
+#: table, pointing down, jaws open. From it the top camera sees the whole box in every layout (209-232 of its
+#: pixels over 20 layouts; the earlier start, panned 8 degrees with the grasp point 17 cm out, covered up to
+#: three quarters of it: 58 pixels in the worst layout). ``twin_diagnostics`` measures what this changes.
+HOME_DEG: tuple[float, ...] = (0.0, -60.0, 45.0, 95.0, 100.0, 60.0)
 #: Mask labels, as the demos' (``afa.io.demos.MASK_LABELS``) with the task's objects split:
 #: ``masks`` uses {0 scene, 1 robot, 2 object (box and can)}; ``masks_fine`` {.., 2 box, 3 can, 4 distractor}.
 MASK_LABELS = {0: "scene", 1: "robot", 2: "box", 3: "can", 4: "distractor"}

@@ -28,8 +28,17 @@ CARRY_Z = CAN_HEIGHT + BOX_HALF + 0.015  # grasp point height while carrying: th
 RELEASE_Z = CAN_HEIGHT + BOX_HALF + 0.006
 FAST, SLOW = 0.03, 0.012  # largest step of the grasp point per control step (m)
 TOL = 0.005
-HOLD = {"close": 6, "open": 5}
+#: The holds end on what the policy observes, the measured gripper (follower units, 0 closed .. 100 open): the
+#: close once the jaws have closed onto the box (they stall at ~18 on the 4 cm cube), the open once they are
+#: open again. Counting steps instead (6 and 5 steps, the expert before) gives near-identical frames different
+#: labels: the jaws stall after 3-4 steps and the frames of the last steps of a hold equal those of its end.
+GRIP_CLOSED_AT, GRIP_OPEN_AT = 20.0, 55.0
+#: Steps after which a hold or a move ends whatever it observes (a missed grasp closes past GRIP_CLOSED_AT anyway).
+HOLD_TIMEOUT = 12
 TIMEOUT = 40
+#: The arm pose (follower units) whose jaw axis, panned towards the box, picks the cube face to grasp
+#: (``Expert.reference_jaw``): fixed, so the face and the grasp's wrist roll depend on the layout only.
+REFERENCE_DEG: tuple[float, ...] = (8.0, -30.0, 25.0, 94.0, 100.0, 60.0)
 
 
 class Phase(enum.Enum):
@@ -156,7 +165,7 @@ class Expert:
         return grasp_point(m, self.scratch)
 
     def reference_jaw(self, bearing: float) -> np.ndarray:
-        """The jaw axis (world) of the home pose panned towards ``bearing`` (rad about +z) with the wrist roll at 0.
+        """The jaw axis (world) of ``REFERENCE_DEG`` panned towards ``bearing`` (rad about +z) with the wrist roll at 0.
 
         The pan joint turns the arm clockwise seen from above (its axis points down), so the pose is pan =
         -bearing; the jaw axis then lies along the arm, pointing at the box.
@@ -164,10 +173,10 @@ class Expert:
         The grasp takes the cube's face normal nearest it, so the grasp's wrist roll is the box's yaw relative
         to its bearing, folded into [-45, 45] degrees: a function of the layout, not of the arm's start.
         """
-        from afa.sim.so101.env import HOME_DEG, from_lerobot
+        from afa.sim.so101.env import from_lerobot
 
         m = self.sim.model
-        q = from_lerobot(m, np.asarray(HOME_DEG))[:5]
+        q = from_lerobot(m, np.asarray(REFERENCE_DEG))[:5]
         q[0], q[4] = -bearing, 0.0
         self.grasp_point_at(q)
         return self.scratch.site_xmat[m.site("gripperframe").id].reshape(3, 3)[:, 2].copy()
@@ -195,10 +204,13 @@ class Expert:
         box = sim.box_pos
         if self.jaw_dir is None:
             self.jaw_dir = _cube_jaw_dir(sim.layout.box_yaw, self.reference_jaw(sim.layout.box_angle))
+        grip_now = float(sim.joints[5])
         while self.phase is not Phase.DONE:
-            hold = HOLD.get(self.phase.value)
-            if hold is not None:
-                if self.n < hold:
+            if self.phase is Phase.CLOSE:
+                if self.n < 1 or (grip_now > GRIP_CLOSED_AT and self.n < HOLD_TIMEOUT):
+                    break
+            elif self.phase is Phase.OPEN:
+                if self.n < 1 or (grip_now < GRIP_OPEN_AT and self.n < HOLD_TIMEOUT):
                     break
             else:
                 self.goal = self._target(box, gp)

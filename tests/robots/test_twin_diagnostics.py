@@ -1,0 +1,125 @@
+"""The twin's diagnostic ladder and the fixes it led to: hand-checked cases for each piece, and the ladder at
+tiny size from a recording (2 s of CPU per piece; the last test runs the whole ladder and is slow)."""
+
+from __future__ import annotations
+
+import os
+
+import numpy as np
+import pytest
+import torch
+
+os.environ.setdefault("MUJOCO_GL", "egl")
+
+from afa.sim.so101 import TwinSim, sample_layout  # noqa: E402
+
+
+@pytest.fixture(scope="module")
+def sim():
+    s = TwinSim(96, 96)
+    yield s
+    s.close()
+
+
+def test_holds_end_on_the_observed_gripper_not_on_a_step_count(sim):
+    """The close ends at the first step whose measured gripper is at or below GRIP_CLOSED_AT (after one close
+    command), the open at the first at or above GRIP_OPEN_AT: the switch is a function of what a policy sees."""
+    from afa.sim.so101.expert import GRIP_CLOSED_AT, GRIP_OPEN_AT, Expert, Phase
+
+    sim.reset(sample_layout("id", 0, 2))
+    expert = Expert(sim)
+    trace = []
+    for _ in range(80):
+        grip = float(sim.joints[5])
+        before = expert.phase
+        sim.step(expert.act())
+        trace.append((before, expert.phase, grip))
+        if expert.done:
+            break
+    assert sim.score() == 1.0
+    for phase, nxt, limit, ok in ((Phase.CLOSE, Phase.LIFT, GRIP_CLOSED_AT, lambda g, lim: g <= lim),
+                                  (Phase.OPEN, Phase.RETREAT, GRIP_OPEN_AT, lambda g, lim: g >= lim)):
+        in_hold = [(b, a, g) for b, a, g in trace if b is phase or a is phase]
+        ended = [g for b, a, g in in_hold if b is phase and a is not phase]
+        assert len(ended) == 1 and ok(ended[0], limit), (phase, in_hold)
+        stayed = [g for b, a, g in in_hold if a is phase][1:]  # after the first command of the hold
+        assert all(not ok(g, limit) for g in stayed), (phase, stayed)
+        assert any(a is nxt for _, a, _ in trace)
+
+
+def test_the_start_pose_leaves_the_box_in_the_top_cameras_view(sim):
+    """The home pose (arm drawn in) hides none of the box from the top camera: every layout shows at least
+    90% of the pixels the box covers with the arm out of the way."""
+    import mujoco
+
+    counts, free = [], []
+    for r in range(8):
+        sim.reset(sample_layout("id", 1000, r))
+        counts.append(int((sim.masks("top") == 2).sum()))
+        sim.data.qpos[sim.qadr[1]] = -1.7  # shoulder lifted back out of the frame's way
+        mujoco.mj_kinematics(sim.model, sim.data)
+        free.append(int((sim.masks("top") == 2).sum()))
+    ratio = np.asarray(counts) / np.asarray(free)
+    assert ratio.min() >= 0.9, ratio
+
+
+def test_colour_centroid_of_a_drawn_square():
+    from afa.robots.twin_diagnostics import colour_centroids
+
+    img = np.full((2, 50, 40, 3), 200, np.uint8)
+    img[0, 10:20, 30:36] = (10, 20, 230)  # blue: rows 10..19, columns 30..35
+    u, v = colour_centroids(img)[0, :2]
+    assert u == pytest.approx(32.5 / 40) and v == pytest.approx(14.5 / 50)
+    assert colour_centroids(img)[1, :2].tolist() == [0.0, 0.0]  # no blue pixel
+
+
+def test_sensitivity_is_zero_for_a_policy_blind_to_the_image_and_positive_otherwise():
+    from afa.policy.model import Policy
+    from afa.policy.pooling import create_pooling
+    from afa.robots.twin_diagnostics import image_sensitivity
+
+    torch.manual_seed(0)
+    n_ep, T = 4, 3
+    episode, step = np.repeat(np.arange(n_ep), T), np.tile(np.arange(T), n_ep)
+    g, p = torch.randn(n_ep * T, 8), torch.randn(n_ep * T, 6)
+    actions = torch.randn(n_ep * T, 6)
+    pol = Policy(create_pooling("global", 8), proprio_dim=6, action_dim=6, hidden=(16,)).eval()
+    s = image_sensitivity(pol, None, g, p, actions, episode, step)
+    assert s["n"] == n_ep * T and s["ratio"] > 0
+    with torch.no_grad():
+        pol.mlp[0].weight[:, :8] = 0.0  # the image columns of the first layer: the policy cannot see it
+    s = image_sensitivity(pol, None, g, p, actions, episode, step)
+    assert s["policy_change"] == pytest.approx(0.0, abs=1e-7) and s["expert_change"] > 0
+
+
+def test_pre_grasp_frames_end_at_each_episodes_first_closing_command():
+    from afa.robots.twin_diagnostics import _pre_grasp
+
+    grip = np.array([60, 60, 0, 0, 60, 60, 60, 0], np.float32)
+    actions = np.zeros((8, 6), np.float32)
+    actions[:, 5] = grip
+    episode = np.array([0, 0, 0, 0, 1, 1, 1, 1])
+    assert _pre_grasp(actions, episode).tolist() == [True, True, False, False, True, True, True, False]
+
+
+def test_replay_matches_the_recorders_expert_and_feeds_both_state_policies(sim):
+    from afa.core.config import TrainConfig
+    from afa.robots.twin_diagnostics import replay_expert, rollout_state_policy, train_state_policy
+    from afa.sim.so101 import run_expert
+
+    layouts = [sample_layout("id", 1000, r) for r in range(2)]
+    rep = replay_expert(layouts, 80, sim)
+    seen = []
+    run_expert(sim, layouts[1], 80, lambda s, a: seen.append((s.joints.copy(), a.copy())))
+    mine = rep.episode == 1
+    assert rep.scores == [1.0, 1.0] and mine.sum() == len(seen)
+    np.testing.assert_allclose(rep.state[mine], [s for s, _ in seen], atol=1e-9)
+    np.testing.assert_allclose(rep.action[mine], [a for _, a in seen], atol=1e-9)
+    assert {"close", "lift", "carry", "open"} <= set(rep.phase)
+    cfg = TrainConfig(steps=20, batch_size=16, lr=1e-3, warmup_steps=2, hidden=(16, 16), eval_every=10, device="cpu")
+    for kind in ("privileged", "proprio"):
+        res = train_state_policy(rep, kind, cfg)
+        out = rollout_state_policy(res.policy, kind, layouts[:1], 3, sim)
+        assert len(res.curve) == 2 and set(out[0]) == {"score", "lifted", "placed"}
+    with pytest.raises(ValueError, match="unknown state policy"):
+        train_state_policy(rep, "oracle", cfg)
