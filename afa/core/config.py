@@ -222,6 +222,8 @@ class TrainConfig(_SchemaChecked):
         multi_seed: train every seed of a (PVR, pooling, task) in one job.
         eval_every: steps between rows of the training curve.
         device: "auto", "cpu", "cuda" or "cuda:<n>" (``auto`` is resolved in the job).
+        feature_norm: standardise the visual inputs per channel with the training split's statistics
+            (``Policy.set_feature_stats``), as proprioception always is (off: the paper's recipe).
     """
 
     SECTION: ClassVar[str] = "train"
@@ -237,6 +239,7 @@ class TrainConfig(_SchemaChecked):
     multi_seed: bool = True
     eval_every: int = 1000
     device: str = "auto"
+    feature_norm: bool = False
 
     def __post_init__(self) -> None:
         if not isinstance(self.hidden, tuple):

@@ -30,7 +30,7 @@ from afa.core.correlation import (
     permutation_test,
 )
 
-__all__ = ["iqm", "task_iqm", "mean_score", "stratified_bootstrap_ci", "interval_flag", "paired_bootstrap",
+__all__ = ["sign_flip_pvalue", "iqm", "task_iqm", "mean_score", "stratified_bootstrap_ci", "interval_flag", "paired_bootstrap",
            "shared_seed_draws", "block_replicates", "FEW_SEEDS",
            "correlation", "permutation_test", "critical_value", "as_score_matrix", "EXACT_MAX_N", "MIN_CI_POINTS",
            "CORRELATION_METHODS", "CORRELATION_CI_METHOD"]
@@ -237,3 +237,31 @@ def paired_bootstrap(
                 ci_high=float(d_hi), ratio=t_hat / b_hat if b_hat > 0 else float("nan"),
                 ratio_low=float(r_lo), ratio_high=float(r_hi), treated_low=float(t_lo), treated_high=float(t_hi),
                 base_low=float(b_lo), base_high=float(b_hi))  # fmt: skip
+
+
+def sign_flip_pvalue(diffs: np.ndarray | Sequence[float], unit: float = 0.5) -> float:
+    """Exact two-sided p-value of paired differences under the sign-flip (randomisation) test.
+
+    Under the null that the two paired policies are exchangeable, each pair's difference is as likely
+    ``+d`` as ``-d``; the p-value is the share of all 2^n sign assignments whose sum is at least as far
+    from 0 as the observed one. Differences must be integer multiples of ``unit`` (the twin's scores are
+    0, 0.5, 1: differences in halves), which makes the null distribution of the sum a convolution over
+    integers, exact for any n (2^60 assignments at n = 60 are never enumerated).
+    """
+    d = np.asarray(diffs, np.float64).ravel()
+    k = np.rint(np.abs(d) / unit)
+    if not np.allclose(k * unit, np.abs(d), atol=1e-9):
+        raise ValueError(f"sign_flip_pvalue: differences must be multiples of unit={unit}, got {d[:8]}")
+    k = k.astype(np.int64)
+    total = int(k.sum())
+    dist = np.zeros(2 * total + 1)
+    dist[total] = 1.0  # index = sum + total
+    for m in k[k > 0]:
+        new = np.zeros_like(dist)
+        new[m:] += 0.5 * dist[:-m]
+        new[:-m] += 0.5 * dist[m:]
+        dist = new
+    obs = abs(int(np.rint(d.sum() / unit)))
+    sums = np.arange(-total, total + 1)
+    return float(min(1.0, dist[np.abs(sums) >= obs].sum()))
+

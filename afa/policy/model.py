@@ -137,6 +137,12 @@ class Policy(nn.Module):
         self.register_buffer("action_center", None)
         self.register_buffer("action_scale", None)
         self.action_relative = False
+        # Standardised visual inputs (``set_feature_stats``; off by default, so a checkpoint without them is
+        # the file it always was): per-channel mean/std of the training split's global features and tokens.
+        self.register_buffer("feature_mean", None)
+        self.register_buffer("feature_std", None)
+        self.register_buffer("token_mean", None)
+        self.register_buffer("token_std", None)
 
     @property
     def has_action_norm(self) -> bool:
@@ -211,6 +217,29 @@ class Policy(nn.Module):
             return action
         return action * self.action_scale + self.action_center
 
+    @property
+    def has_feature_norm(self) -> bool:
+        return self.feature_std is not None
+
+    def set_feature_stats(self, mean: Any, std: Any, token_mean: Any = None, token_std: Any = None) -> None:
+        """Standardise the visual inputs per channel before the pooling, as proprioception is: the global
+        feature with (``mean``, ``std``), the local tokens with (``token_mean``, ``token_std``) when the
+        pooling reads them (each std floored at 1e-6). The training split's statistics, kept as buffers.
+
+        Without it a frozen CNN's channels enter the MLP at their own scales (EfficientNet-Lite0's global
+        feature: a few channels an order of magnitude larger than most) while the joints are z-scored.
+        """
+        def vec(v: Any) -> torch.Tensor:
+            t = torch.as_tensor(v, dtype=torch.float32).reshape(-1)
+            if t.shape != (self.pooling.in_features,) or not bool(torch.isfinite(t).all()):
+                raise ValueError(f"Policy.set_feature_stats: need {self.pooling.in_features} finite values per "
+                                 f"statistic, got shape {tuple(t.shape)}")
+            return t.to(self.proprio_mean.device)
+
+        self.feature_mean, self.feature_std = vec(mean), vec(std).clamp_min(1e-6)
+        if token_mean is not None:
+            self.token_mean, self.token_std = vec(token_mean), vec(token_std).clamp_min(1e-6)
+
     def set_proprio_stats(self, mean: torch.Tensor, std: torch.Tensor) -> None:
         """Store the training split's proprio mean/std (std floored at 1e-6: constant dims stay finite)."""
         self.proprio_mean.copy_(torch.as_tensor(mean, dtype=torch.float32))
@@ -233,7 +262,12 @@ class Policy(nn.Module):
         dtype = self.proprio_mean.dtype
         if tokens is not None:
             tokens = tokens.to(dtype)
-        z = self.pooling(tokens, global_feat.to(dtype), return_attention=return_attention)  # (B, D)
+            if self.token_std is not None:
+                tokens = (tokens - self.token_mean) / self.token_std
+        global_feat = global_feat.to(dtype)
+        if self.feature_std is not None:
+            global_feat = (global_feat - self.feature_mean) / self.feature_std
+        z = self.pooling(tokens, global_feat, return_attention=return_attention)  # (B, D)
         p = (proprio.to(dtype) - self.proprio_mean) / self.proprio_std
         mean = torch.tanh(self.mlp(torch.cat([z, p], dim=-1)))
         if return_attention:
@@ -272,6 +306,10 @@ class Policy(nn.Module):
                     "action_scale": [float(v) for v in self.action_scale.tolist()]}
         if self.action_relative:
             norm["action_relative"] = True
+        if self.feature_std is not None:
+            norm["feature_norm"] = {"mean": self.feature_mean.tolist(), "std": self.feature_std.tolist()}
+            if self.token_std is not None:
+                norm["feature_norm"].update(token_mean=self.token_mean.tolist(), token_std=self.token_std.tolist())
         return {
             "pooling": self.pooling.name,
             "pooling_kwargs": self.pooling.extra_kwargs(),
@@ -335,6 +373,9 @@ def load_policy(path: str | os.PathLike, map_location: str | torch.device = "cpu
     if "action_scale" in cfg:
         policy.set_action_norm(cfg["action_center"], cfg["action_scale"])
     policy.set_action_relative(bool(cfg.get("action_relative", False)))
+    if "feature_norm" in cfg:
+        fn = cfg["feature_norm"]
+        policy.set_feature_stats(fn["mean"], fn["std"], fn.get("token_mean"), fn.get("token_std"))
     policy.load_state_dict(state, strict=True)
     policy.to(map_location).eval()
     return policy, cfg

@@ -177,6 +177,30 @@ def _val_losses(strategy: Any, inputs: _Inputs, val_idx: np.ndarray, n_seeds: in
     return (tot / (len(val_idx) * inputs.a.shape[1])).tolist()
 
 
+def _feature_stats(data: TrainData, train_idx: np.ndarray, uses_tokens: bool,
+                   block: int = 256) -> tuple[torch.Tensor, ...]:
+    """Per-channel mean and std (population) of the training frames' global features, and of their tokens
+    when the pooling reads them (over frames and token positions; float64 sums over blocks of frames)."""
+    g = data.global_feat[train_idx].double()
+    out: list[Any] = [g.mean(0).float(), g.std(0, unbiased=False).float()]
+    if uses_tokens and data.tokens is not None:
+        c = data.tokens.shape[-1]
+        s = torch.zeros(c, dtype=torch.float64)
+        s2 = torch.zeros(c, dtype=torch.float64)
+        n = 0
+        idx = torch.as_tensor(train_idx)
+        for start in range(0, len(idx), block):
+            t = data.tokens[idx[start : start + block]].double().reshape(-1, c)
+            s += t.sum(0)
+            s2 += (t * t).sum(0)
+            n += len(t)
+        mean = s / n
+        out += [mean.float(), (s2 / n - mean * mean).clamp_min(0).sqrt().float()]
+    else:
+        out += [None, None]
+    return tuple(out)
+
+
 def _init_policies(data: TrainData, pooling: str, pooling_params: dict[str, Any], seeds: list[int],
                    cfg: TrainConfig, train_idx: np.ndarray, device: torch.device, action_norm: str) -> list[Policy]:
     policies = [build_policy(s, pooling, int(data.global_feat.shape[1]), data.grid, pooling_params, cfg,
@@ -187,8 +211,11 @@ def _init_policies(data: TrainData, pooling: str, pooling_params: dict[str, Any]
         policies[0].pooling.check_tokens(int(data.tokens.shape[1]))
     pmean = data.proprio[train_idx].mean(0)
     pstd = data.proprio[train_idx].std(0, unbiased=False)
+    feats = _feature_stats(data, train_idx, policies[0].pooling.uses_tokens) if cfg.feature_norm else None
     for p in policies:
         p.set_proprio_stats(pmean, pstd)
+        if feats is not None:
+            p.set_feature_stats(*feats)
         p.fit_action_norm(action_norm, data.actions[train_idx], data.proprio[train_idx])
         p.to(device).train()
     return policies

@@ -25,7 +25,7 @@ import numpy as np
 
 from afa.io import atomic_path, require_file
 
-__all__ = ["PAPER_TABLE_II", "COLUMNS", "evaluate_twin", "twin_table", "frame_strip"]
+__all__ = ["PAPER_TABLE_II", "COLUMNS", "evaluate_twin", "twin_table", "paired_difference", "frame_strip"]
 
 log = logging.getLogger("afa.robots")
 #: The paper's Table II (success in %, SO-101 pick and place, DINOv3): {(pooling, domain): score}.
@@ -110,9 +110,43 @@ def _cell(grp: Any, reps: int, seed: int) -> tuple[float, float, float, int]:
     return float(mat.mean()), lo, hi, int(mat.size)
 
 
+def _flag(n_seeds: int, lo: float, hi: float) -> str:
+    from afa.core.stats import interval_flag
+
+    return "\u2020" if interval_flag(n_seeds, lo, hi) else ""
+
+
+def paired_difference(df: Any, pvr: str, domain: str, reps: int = 2000, seed: int = 0,
+                      a: str = "afa", b: str = "global") -> dict[str, Any] | None:
+    """``a`` - ``b`` in one domain, paired by (seed, rollout): the same scene for both (``sample_layout``).
+
+    Mean difference in points, a stratified-bootstrap interval (pairs resampled within each seed) and the
+    exact two-sided sign-flip p-value of the pairs (``afa.core.stats.sign_flip_pvalue``). Refuses, naming
+    them, when the two poolings do not hold the same (seed, rollout) pairs. None when either is absent.
+    """
+    from afa.core.stats import mean_score, sign_flip_pvalue, stratified_bootstrap_ci
+
+    sub = df[(df["pvr"] == pvr) & (df["domain"] == domain)]
+    sides = {p: sub[sub["pooling"] == p].set_index(["seed", "rollout"])["score"] for p in (a, b)}
+    if any(s.empty for s in sides.values()):
+        return None
+    ka, kb = set(sides[a].index), set(sides[b].index)
+    if ka != kb:
+        missing = sorted(ka ^ kb)[:5]
+        raise ValueError(f"{pvr} {domain}: {a} and {b} were not rolled out on the same (seed, rollout) scenes; "
+                         f"unpaired: {missing}; re-run twin_eval for both")
+    diff = (sides[a] - sides[b].reindex(sides[a].index)).rename("d").reset_index()
+    mat = diff.pivot_table(index="rollout", columns="seed", values="d").to_numpy() * 100
+    lo, hi = stratified_bootstrap_ci(mat, mean_score, reps=reps, seed=seed)
+    return {"pvr": pvr, "domain": domain, "difference": float(mat.mean()), "ci_low": lo, "ci_high": hi,
+            "p_sign_flip": sign_flip_pvalue(diff["d"].to_numpy()), "n_pairs": int(mat.size),
+            "n_seeds": int(diff["seed"].nunique())}
+
+
 def twin_table(csv_paths: Sequence[str | os.PathLike], out_md: str | os.PathLike, out_csv: str | os.PathLike,
                reps: int = 2000, seed: int = 0) -> Any:
-    """Table II's layout (domains x PVR / PVR+AFA) from the rollout CSVs, with the paper's numbers beside."""
+    """Table II's layout (domains x PVR / PVR+AFA) from the rollout CSVs, with the paper's numbers beside,
+    each cell's per-seed scores, and the paired difference PVR+AFA - PVR per domain."""
     import pandas as pd
 
     df = pd.concat([pd.read_csv(require_file(p, "the `twin_eval` rule")) for p in csv_paths], ignore_index=True)
@@ -120,24 +154,46 @@ def twin_table(csv_paths: Sequence[str | os.PathLike], out_md: str | os.PathLike
     for (pvr, pooling, domain), grp in df.groupby(["pvr", "pooling", "domain"], sort=True):
         m, lo, hi, n = _cell(grp, reps, seed)
         paper = PAPER_TABLE_II.get((pooling, "ood" if domain != "id" else "id")) if domain in ("id", "ood") else None
+        per_seed = grp.groupby("seed")["score"].mean() * 100
         rows.append({"pvr": pvr, "pooling": pooling, "domain": domain, "score": m, "ci_low": lo, "ci_high": hi,
                      "n_rollouts": n, "n_seeds": grp["seed"].nunique(), "lifted": float(grp["lifted"].mean()),
-                     "paper": paper})
+                     "success": float((grp["score"] == 1.0).mean() * 100),
+                     "per_seed": " / ".join(f"{v:.1f}" for v in per_seed), "paper": paper})
     table = pd.DataFrame(rows)
     with atomic_path(out_csv) as tmp:
         table.to_csv(tmp, index=False)
     domains = [d for d in ("id", "distractors", "lighting", "ood") if d in set(table["domain"])]
+    n_seeds = int(table["n_seeds"].max())
     lines = ["Table II counterpart: closed-loop success on the simulated SO-101 twin (pick 0.5 + place 0.5; mean "
-             "score in %, 95% stratified-bootstrap interval over rollouts within seeds; n = seeds x rollouts). "
-             "Paper: DINOv3 on the real SO-101, 20 rollouts, one seed.", "",
+             "score in %; n = seeds x rollouts). The 95% interval is a stratified bootstrap of the rollouts within "
+             "each training seed: it carries the variation between scenes, not between training seeds. "
+             f"\u2020: {n_seeds} training seed{'s' if n_seeds != 1 else ''}, too few for an interval over seeds "
+             "(the per-seed scores are in the CSV and below). Paper: DINOv3 on the real SO-101, 20 rollouts, "
+             "one seed.", "",
              "| PVR | method | " + " | ".join(domains) + " | paper ID | paper OOD |",
              "|---|---|" + "---|" * len(domains) + "---|---|"]
     for (pvr, pooling), grp in table.groupby(["pvr", "pooling"], sort=True):
-        cells = {r.domain: f"{r.score:.1f} [{r.ci_low:.1f}, {r.ci_high:.1f}] (n={r.n_rollouts})"
-                 for r in grp.itertuples()}
+        cells = {r.domain: f"{r.score:.1f} [{r.ci_low:.1f}, {r.ci_high:.1f}]{_flag(r.n_seeds, r.ci_low, r.ci_high)} "
+                           f"(n={r.n_rollouts})" for r in grp.itertuples()}
         paper = [PAPER_TABLE_II.get((pooling, d)) for d in ("id", "ood")]
         lines.append(f"| {pvr} | {_LABEL.get(pooling, pooling)} | " + " | ".join(cells.get(d, "") for d in domains)
                      + " | " + " | ".join("" if p is None else f"{p:.1f}" for p in paper) + " |")
+    lines += ["", "Per training seed (mean score in %, seeds in order):", "",
+              "| PVR | method | " + " | ".join(domains) + " |", "|---|---|" + "---|" * len(domains)]
+    for (pvr, pooling), grp in table.groupby(["pvr", "pooling"], sort=True):
+        cells = {r.domain: r.per_seed for r in grp.itertuples()}
+        lines.append(f"| {pvr} | {_LABEL.get(pooling, pooling)} | " + " | ".join(cells.get(d, "") for d in domains)
+                     + " |")
+    diffs = [paired_difference(df, pvr, d, reps, seed) for pvr in sorted(set(df["pvr"])) for d in domains]
+    diffs = [x for x in diffs if x is not None]
+    if diffs:
+        lines += ["", "Paired difference PVR+AFA - PVR (points; pairs share their scene: same seed and rollout; "
+                  "interval: pairs resampled within seeds; p: exact two-sided sign-flip test of the pairs):", "",
+                  "| PVR | domain | difference | p | pairs |", "|---|---|---|---|---|"]
+        for x in diffs:
+            lines.append(f"| {x['pvr']} | {x['domain']} | {x['difference']:+.1f} [{x['ci_low']:+.1f}, "
+                         f"{x['ci_high']:+.1f}]{_flag(x['n_seeds'], x['ci_low'], x['ci_high'])} | "
+                         f"{x['p_sign_flip']:.3g} | {x['n_pairs']} |")
     with atomic_path(out_md) as tmp:
         Path(tmp).write_text("\n".join(lines) + "\n")
     return table

@@ -356,3 +356,20 @@ def test_monte_carlo_critical_is_consistent_with_its_p():
     out = stats.permutation_test(x, y, "pearson", reps=20_000, seed=3)
     assert np.isfinite(out["critical"]) and 0.4 < out["critical"] < 0.75  # the t-table gives 0.576
     assert (out["p"] <= 0.05) == (abs(out["rho"]) >= out["critical"])
+
+
+def test_sign_flip_pvalue_equals_brute_force_enumeration():
+    import itertools
+
+    from afa.core.stats import sign_flip_pvalue
+
+    rng = np.random.default_rng(3)
+    for n in (1, 4, 9):
+        d = rng.choice([-1.0, -0.5, 0.0, 0.5, 1.0], size=n)
+        obs = abs(d.sum())
+        flips = [abs(np.dot(s, np.abs(d))) >= obs - 1e-12 for s in itertools.product((-1, 1), repeat=n)]
+        assert sign_flip_pvalue(d) == pytest.approx(np.mean(flips), abs=1e-12)
+    assert sign_flip_pvalue(np.ones(10)) == pytest.approx(2 / 2**10)  # all ten pairs favour one side
+    assert sign_flip_pvalue(np.zeros(5)) == 1.0
+    with pytest.raises(ValueError, match="multiples"):
+        sign_flip_pvalue([0.3])

@@ -123,3 +123,24 @@ def test_replay_matches_the_recorders_expert_and_feeds_both_state_policies(sim):
         assert len(res.curve) == 2 and set(out[0]) == {"score", "lifted", "placed"}
     with pytest.raises(ValueError, match="unknown state policy"):
         train_state_policy(rep, "oracle", cfg)
+
+
+def test_paired_difference_pairs_by_scene_and_refuses_unpaired_rollouts():
+    import pandas as pd
+
+    from afa.core.stats import sign_flip_pvalue
+    from afa.robots.twin_eval import paired_difference
+
+    rows = []
+    for pooling, scores in (("afa", [1, 1, 0.5, 0, 1, 1]), ("global", [0, 1, 0, 0, 0.5, 1])):
+        for k, sc in enumerate(scores):
+            rows.append({"pvr": "p", "pooling": pooling, "domain": "ood", "seed": k // 3, "rollout": k % 3,
+                         "score": sc})
+    df = pd.DataFrame(rows).sample(frac=1, random_state=0)  # row order must not matter: pairs join on labels
+    x = paired_difference(df, "p", "ood", reps=200)
+    d = np.array([1, 0, 0.5, 0, 0.5, 0])
+    assert x["difference"] == pytest.approx(100 * d.mean()) and x["n_pairs"] == 6 and x["n_seeds"] == 2
+    assert x["p_sign_flip"] == pytest.approx(sign_flip_pvalue(d)) and x["ci_low"] <= x["difference"] <= x["ci_high"]
+    with pytest.raises(ValueError, match=r"unpaired: \[\(1, 2\)\]"):
+        paired_difference(df.drop(df[(df.pooling == "global") & (df.seed == 1) & (df.rollout == 2)].index), "p", "ood")
+    assert paired_difference(df, "p", "id") is None

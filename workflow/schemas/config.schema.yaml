@@ -167,6 +167,7 @@ properties:
       action_std: {description: "Fixed standard deviation sigma of the truncated Gaussian policy (the paper gives no value; 0.1 as the closest peer, Hu et al. 2023).", type: number, exclusiveMinimum: 0, default: 0.1}
       multi_seed: {description: "No effect on the workflow, kept so older configs load: every train job owns one seed, so adding a seed trains that seed only and a seed's policy does not depend on which seeds are configured. Not a rerun trigger.", type: boolean, default: true}
       eval_every: {description: Steps between rows of the training curve (validation and mean training loss)., type: integer, minimum: 1, default: 1000}
+      feature_norm: {description: "Standardise the visual inputs (the global feature and the local tokens) per channel with the training split's mean and std, as proprioception always is; stored in the checkpoint. Off: the paper says nothing of it (the SO-101 twin turns it on: reports/twin_diagnostics.md).", type: boolean, default: false}
       device: {description: "Torch device for training (auto, cpu, cuda, cuda:N). CPU and GPU give slightly different policies (floating-point kernels); bit-identical only on the same kind of device.", type: string, pattern: "^(auto|cpu|cuda(:[0-9]+)?)$", default: auto}
   evaluate:
     description: Closed-loop evaluation in-domain and out-of-domain.
