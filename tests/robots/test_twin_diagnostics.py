@@ -144,3 +144,41 @@ def test_paired_difference_pairs_by_scene_and_refuses_unpaired_rollouts():
     with pytest.raises(ValueError, match=r"unpaired: \[\(1, 2\)\]"):
         paired_difference(df.drop(df[(df.pooling == "global") & (df.seed == 1) & (df.rollout == 2)].index), "p", "ood")
     assert paired_difference(df, "p", "id") is None
+
+
+@pytest.mark.slow
+def test_the_ladder_end_to_end_at_tiny_size(tmp_path):
+    """Record -> import -> features -> both poolings trained -> in-domain rollouts -> every rung of the ladder
+    (48 x 48 frames, a random-weight ViT, 30 training steps): each rung writes its rows, the report its files."""
+    import pandas as pd
+    from conftest import import_features_train
+
+    from afa.policy.train import TrainConfig
+    from afa.robots.source import RealDataset
+    from afa.robots.twin_diagnostics import run_ladder
+    from afa.robots.twin_eval import evaluate_twin
+    from afa.sim.so101 import record_demos
+
+    root = tmp_path / "so101_twin"
+    record_demos(root, n_episodes=5, height=48, width=48, video=False)
+    ds = RealDataset.from_dict({"name": "so101_twin", "root": str(root), "camera": "observation.images.top",
+                                "fps": 10, "masks": True, "train_episodes": [0, 1, 2, 3], "test_episodes": [4]})
+    cfg = TrainConfig(steps=30, batch_size=16, lr=3e-3, warmup_steps=5, hidden=(32, 32), eval_every=10,
+                      device="cpu", feature_norm=True)
+    paths, policies = import_features_train(ds, tmp_path, "random_vit_t16", cfg)
+    evals = []
+    for pooling, outs in policies.items():
+        evals.append(tmp_path / f"{pooling}_id.csv")
+        evaluate_twin(outs, ["id"], 2, 3, evals[-1], height=48, width=48)
+    out = tmp_path / "report"
+    rows = run_ladder(root, paths["train"][0], paths["test"][0], paths["train"][1], paths["test"][1],
+                      {p: [str(o) for o in outs] for p, outs in policies.items()}, evals, out / "d.md", out / "d.csv",
+                      out / "d.png", cfg, max_steps=3, demo_max_steps=80, n_train_layouts=1, height=48, width=48)
+    df = pd.read_csv(out / "d.csv")
+    assert len(df) == len(rows) and set(df["rung"]) == {"1 fit", "2 closed loop", "3 state policy", "4 probe",
+                                                        "5 sensitivity"}
+    assert {"privileged", "proprio"} <= set(df["subject"])
+    probe = df[(df["rung"] == "4 probe") & (df["measure"] == "box position error (mm)")]
+    assert {"PVR global feature", "flattened tokens", "colour centroid", "afa pooled output",
+            "predict the mean"} == set(probe["subject"]) and (probe["value"] > 0).all()
+    assert (out / "d.png").stat().st_size > 0 and "| 3 state policy | privileged |" in (out / "d.md").read_text()
