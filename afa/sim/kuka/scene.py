@@ -14,7 +14,8 @@ Built once per process with ``mujoco.MjSpec`` (``build_model``) and reused for e
   footprint (drawn only).
 - Cameras: ``top`` straight down over the workspace (the paper's top-down view), ``front`` across the table
   from the arm's far side, looking back at the workspace.
-- Lights: a key light (no shadows, as in the SO-101 twin) and the headlight.
+- Lights: a key light (no shadows, as in the SO-101 twin; its colour and direction those of the layout's
+  ``Light``, its brightness scaled by ``KEY_GAIN``) and the headlight; the table is matte (no glare).
 """
 
 from __future__ import annotations
@@ -27,11 +28,14 @@ import numpy as np
 from afa.sim.kuka.assets import FLANGE_Z, JOINTS, LINKS
 from afa.sim.kuka.layout import BLOCK_HALF, TARGET, Layout
 
-__all__ = ["CAMERAS", "HIDDEN_Z", "TOOL_RADIUS", "TOOL_LENGTH", "KP", "KV", "build_model", "apply_layout",
+__all__ = ["CAMERAS", "HIDDEN_Z", "KEY_GAIN", "TOOL_RADIUS", "TOOL_LENGTH", "KP", "KV", "build_model", "apply_layout",
            "geom_groups", "look_at"]
 
 CAMERAS: tuple[str, ...] = ("top", "front")
 HIDDEN_Z = -0.5  # items not in the scene stand under the table
+#: The key light's brightness on this table relative to the SO-101 twin's (``Light.diffuse`` x this): at 1 the
+#: in-domain top frame saturated (65% of its channel values at 250 or more; 2% at 0.6 with the matte table).
+KEY_GAIN = 0.6
 TOOL_RADIUS = 0.012
 TOOL_LENGTH = 0.12
 #: Position gains (N m / rad) and damping (N m s / rad) of the joints' actuators, base to flange.
@@ -104,7 +108,8 @@ def _world(spec: Any, mujoco: Any) -> None:
     world = spec.worldbody
     world.add_geom(name="floor", type=mujoco.mjtGeom.mjGEOM_PLANE, size=[3, 3, 0.1], pos=[0, 0, -0.75],
                    rgba=[0.3, 0.3, 0.32, 1])
-    world.add_geom(name="table", type=mujoco.mjtGeom.mjGEOM_BOX, size=list(_TABLE_HALF),
+    spec.add_material(name="matte", specular=0.05, shininess=0.1)  # no glare from the lights above the camera
+    world.add_geom(name="table", type=mujoco.mjtGeom.mjGEOM_BOX, size=list(_TABLE_HALF), material="matte",
                    pos=[*_TABLE_CENTRE, -_TABLE_HALF[2]], rgba=[0.72, 0.58, 0.42, 1], friction=[0.5, 0.005, 0.0001])
     world.add_geom(name="target", type=mujoco.mjtGeom.mjGEOM_BOX, size=[BLOCK_HALF[0], BLOCK_HALF[1], 0.0005],
                    pos=[TARGET[0], TARGET[1], 0.0006], quat=[np.cos(TARGET[2] / 2), 0, 0, np.sin(TARGET[2] / 2)],
@@ -169,7 +174,7 @@ def apply_layout(model: Any, data: Any, layout: Layout) -> None:
         b.quat[:] = (np.cos(p.yaw / 2), 0, 0, np.sin(p.yaw / 2))
     key = model.light("key")
     key.dir[:] = layout.light.direction
-    key.diffuse[:] = layout.light.diffuse
+    key.diffuse[:] = KEY_GAIN * np.asarray(layout.light.diffuse)
     model.vis.headlight.ambient[:] = layout.light.ambient
     adr = model.jnt_qposadr[model.joint("block").id]
     data.qpos[adr : adr + 3] = (layout.block_x, layout.block_y, BLOCK_HALF[2])

@@ -151,3 +151,5 @@ def test_rendering_gives_both_cameras_and_masks(sim):
         assert img.shape == (48, 48, 3) and img.dtype == np.uint8 and img.std() > 5
     labels = set(np.unique(sim.masks("top")).tolist())
     assert {0, 2, 3} <= labels  # scene, block, target seen from above
+    sim.reset(sample_layout("id", 0, 1))
+    assert (sim.render("top") >= 250).mean() < 0.05  # the in-domain light does not wash the frame out
