@@ -20,7 +20,9 @@ rule kuka:
 
 
 rule real_world:
-    """Table II with both columns: the SO-101 twin's pick and place and the KUKA twin's pushing (both configs)."""
+    """Table II with both columns, the SO-101 twin's pick and place and the KUKA twin's pushing:
+    --configfile config/kuka-push.yaml config/so101-twin.yaml (the last file's recipe trains both).
+    """
     input:
         "reports/table_real_world_both.md",
         "reports/fig_push_rollouts.pdf",
