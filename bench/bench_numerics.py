@@ -8,7 +8,8 @@ each stage's output is hashed, to show whether the two modes computed the same b
 Stages (what a job of the rule spends its time on):
   render     MetaWorld frames at 224 px (demos, evaluation): 30 in-domain frames + 5 of the lighting scene
   features   EfficientNet-Lite0 and ViT-Ti/16 forward, 64 frames at batch 32, 2 threads (features)
-  train      30 steps of SS and AFA at EfficientNet-Lite0's size (C=1280, 7 x 7), batch 128, 1 thread (train)
+  train      SS and AFA at EfficientNet-Lite0's size (C=1280, 7 x 7), batch 128, 1 thread (train): 30 steps,
+             or $BENCH_TRAIN_STEPS
   stats      numpy: 2,000 bootstrap resamples of 400 values, sorted, with exp/log (report, analysis)
 
 Usage: MUJOCO_GL=egl python bench/bench_numerics.py [--repeats 3] [--stages render,features,train,stats]
