@@ -13,7 +13,10 @@ Stages (what a job of the rule spends its time on):
   stats      numpy: 2,000 bootstrap resamples of 400 values, sorted, with exp/log (report, analysis)
 
 Usage: MUJOCO_GL=egl python bench/bench_numerics.py [--repeats 3] [--stages render,features,train,stats]
-       [--modes pinned,auto[,default]]   (default: ATEN_CPU_CAPABILITY=default unpinned, a machine without AVX2)
+       [--modes pinned,auto[,default][,VAR=VALUE...]]   (default: ATEN_CPU_CAPABILITY=default unpinned, a machine
+       without AVX2; VAR=VALUE: that one switch over the automatic choice, e.g. ONEDNN_MAX_CPU_ISA=SSE41)
+With --modes auto,VAR=VALUE,... and --repeats 1 it is the switch table of docs/reproducibility.md: the "same bits"
+column names each mode's digest.
 """
 
 from __future__ import annotations
@@ -127,6 +130,9 @@ def _env(mode: str) -> dict[str, str]:
         env.update(PINNED)
     elif mode == "default":
         env["ATEN_CPU_CAPABILITY"] = "default"
+    elif "=" in mode:  # one switch over the automatic choice, e.g. MKL_CBWR=COMPATIBLE
+        var, _, value = mode.partition("=")
+        env[var] = value
     return env
 
 
