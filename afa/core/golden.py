@@ -26,13 +26,14 @@ from typing import Any
 __all__ = ["STAGES", "Comparison", "compare", "file_sha256", "read_golden", "stage_hashes", "write_golden"]
 
 # (stage, glob patterns under the run folder), in DAG order: a stage's outputs depend only on earlier ones.
-# One policy per (PVR, pooling): the first seed's, and its rollouts. PDF and PNG figures are left out: they
-# draw the tables (and the scenes, whose images are the demos' renders), and matplotlib stamps them.
+# One policy per (PVR, pooling): the first seed's, and its rollouts with their frame strip (the rollouts' CSV
+# holds success and steps only; the strip shows where the policy moved the arm). The report's PDF figures are
+# left out: they draw the tables (and the demos' renders), and matplotlib stamps a PDF with its date.
 STAGES: tuple[tuple[str, tuple[str, ...]], ...] = (
     ("demos", ("results/demos/*.h5",)),
     ("features", ("results/features/*/*.h5",)),
     ("policies", ("results/policies/*/*/*/seed0/policy.pt", "results/policies/*/*/*/seed0/train_curve.csv")),
-    ("rollouts", ("results/eval/*/*/*/seed0/rollouts.csv",)),
+    ("rollouts", ("results/eval/*/*/*/seed0/rollouts.csv", "results/eval/*/*/*/seed0/frames.png")),
     ("analysis", ("results/analysis/frames/*.h5", "results/analysis/masks/*/*.h5",
                   "results/analysis/features/*/*.h5", "results/analysis/metrics/*/*/*/seed0.csv")),
     ("tables", ("reports/table_*.csv", "reports/table_*.md")),
