@@ -50,6 +50,7 @@ nav:
       - "Snapshot: docs/default-run": default-run/README.md
       - "Snapshot: docs/cpu-study": cpu-study/README.md
       - "Snapshot: docs/twin-run": twin-run/README.md
+      - "The twin's ladder, first rungs": twin-run/ladder/README.md
       - "Snapshot: docs/kuka-run": kuka-run/README.md
   - Robots:
       - Real robots (your LeRobot dataset): robots.md
