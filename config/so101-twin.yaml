@@ -19,7 +19,7 @@ train:
   weight_decay: 0.0
   hidden: [256, 256, 256]   # the paper's 4 Linear layers
   eval_every: 500
-  feature_norm: true   # visual inputs z-scored as the joints are (the privileged rung: 15 -> 33 of 40 with its inputs z-scored)
+  feature_norm: false  # z-scoring the 1,280 channels made the held-out loss worse (docs/twin-run/README.md)
   action_std: 0.1
   multi_seed: true
   device: auto

@@ -107,7 +107,13 @@ def privileged_input(box: np.ndarray) -> np.ndarray:
 
 def train_state_policy(rep: Replay, kind: str, cfg: Any, seed: int = 0) -> Any:
     """The twin's learner (``global`` pooling + MLP, min-max actions) on the replay, given the box pose
-    (``kind="privileged"``) or zeros in its place (``"proprio"``: the joints only)."""
+    (``kind="privileged"``) or zeros in its place (``"proprio"``: the joints only).
+
+    The pose is z-scored with the training frames' statistics (``feature_norm``), as the joints always are:
+    unscaled, 5 mm of box position is 0.005 of an input the MLP must resolve (docs/twin-run/ladder: 15 of 40
+    held-out layouts placed unscaled, 33 of 40 z-scored, at 10,000 steps)."""
+    import dataclasses
+
     from afa.policy.train import TrainData, fit
 
     if kind not in ("privileged", "proprio"):
@@ -118,6 +124,7 @@ def train_state_policy(rep: Replay, kind: str, cfg: Any, seed: int = 0) -> Any:
     data = TrainData(global_feat=torch.from_numpy(g), tokens=None,
                      proprio=torch.from_numpy(rep.state.astype(np.float32)),
                      actions=torch.from_numpy(rep.action.astype(np.float32)), episode=rep.episode)
+    cfg = dataclasses.replace(cfg, feature_norm=True)
     return fit(data, "global", [seed], cfg, action_norm="minmax", progress=False)[0]
 
 
