@@ -27,6 +27,8 @@ validation:
 # The results snapshots' tables are pages their READMEs name, not pages of the navigation.
 not_in_nav: |
   table_*.md
+  fingerprint.md
+  twin_diagnostics.md
 
 nav:
   - Home: index.md

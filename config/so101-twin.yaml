@@ -1,10 +1,11 @@
-# The SO-101 twin (README "SO-101 twin (Table II in closed loop)"):
-#   snakemake --cores 2 twin --configfile config/so101-twin.yaml
-# 60 expert demonstrations without distractors, the top-down camera, PVR (its own global feature) against
-# PVR+AFA, one seed, 20 closed-loop rollouts per domain (ID, and OOD = up to 7 of the 20 items + changed light).
-# EfficientNet-Lite0 by default (its weights install from PyPI); the paper used DINOv3 ViT-B/16: on a machine
-# that has its weights (README "Weights") set pvrs: [dinov3].
-# Sized from measured per-step costs for <= 60 minutes on 2 cores (README: the estimate and what was run).
+# The SO-101 twin (docs/twin.md; results: docs/results/twin.md):
+#   snakemake --cores 2 twin --configfile config/so101-twin.yaml               # Table II counterpart
+#   snakemake --cores 2 twin_diagnostics --configfile config/so101-twin.yaml   # the diagnostic ladder
+# 60 expert demonstrations without distractors (+10 held out for the curves and the ladder), the top-down camera,
+# PVR (its own global feature) against PVR+AFA, 3 seeds, 20 closed-loop rollouts per (policy, domain, seed) (ID,
+# and OOD = up to 7 of the 20 items + changed light). EfficientNet-Lite0 by default (its weights install from
+# PyPI); the paper used DINOv3 ViT-B/16: on a machine that has its weights set pvrs: [dinov3].
+# The recipe (4-layer MLP, 10,000 steps, visual inputs unscaled) is the diagnostic ladder's: docs/twin-run/.
 pvrs: [efficientnet_lite0]
 poolings: [global, afa]
 seeds: [0, 1, 2]
