@@ -35,7 +35,17 @@ NUMERIC_MODE = apply_numeric_mode(config["numerics"]["mode"])
 logger.info(NUMERIC_MODE.summary())
 for _note in NUMERIC_MODE.notes if NUMERIC_MODE.mode != "auto" else ():
     logger.warning(f"numerics: {_note}")
-if NUMERIC_MODE.pinned and getattr(workflow, "cores", None) == 1:
+
+
+def _cores_given():
+    """--cores N, or None where none is set (a cluster executor: workflow.cores then raises)."""
+    try:
+        return workflow.cores
+    except Exception:
+        return None
+
+
+if NUMERIC_MODE.pinned and _cores_given() == 1:
     logger.warning(
         "numerics: --cores 1 gives the 2-thread PVR jobs (features) one thread, and EfficientNet's features "
         "then differ in the last bits from a run with 2 or more cores (docs/reproducibility.md)"
