@@ -137,12 +137,9 @@ class Policy(nn.Module):
         self.register_buffer("action_center", None)
         self.register_buffer("action_scale", None)
         self.action_relative = False
-        # Standardised visual inputs (``set_feature_stats``; off by default, so a checkpoint without them is
-        # the file it always was): per-channel mean/std of the training split's global features and tokens.
-        self.register_buffer("feature_mean", None)
-        self.register_buffer("feature_std", None)
-        self.register_buffer("token_mean", None)
-        self.register_buffer("token_std", None)
+        # Standardised visual inputs (``set_feature_stats``; None by default: such checkpoints are unchanged).
+        for name in ("feature_mean", "feature_std", "token_mean", "token_std"):
+            self.register_buffer(name, None)
 
     @property
     def has_action_norm(self) -> bool:
@@ -217,18 +214,10 @@ class Policy(nn.Module):
             return action
         return action * self.action_scale + self.action_center
 
-    @property
-    def has_feature_norm(self) -> bool:
-        return self.feature_std is not None
-
     def set_feature_stats(self, mean: Any, std: Any, token_mean: Any = None, token_std: Any = None) -> None:
-        """Standardise the visual inputs per channel before the pooling, as proprioception is: the global
-        feature with (``mean``, ``std``), the local tokens with (``token_mean``, ``token_std``) when the
-        pooling reads them (each std floored at 1e-6). The training split's statistics, kept as buffers.
+        """Standardise the visual inputs per channel before the pooling, as proprioception is: the global feature
+        with (``mean``, ``std``), the tokens with (``token_mean``, ``token_std``); stds floored at 1e-6."""
 
-        Without it a frozen CNN's channels enter the MLP at their own scales (EfficientNet-Lite0's global
-        feature: a few channels an order of magnitude larger than most) while the joints are z-scored.
-        """
         def vec(v: Any) -> torch.Tensor:
             t = torch.as_tensor(v, dtype=torch.float32).reshape(-1)
             if t.shape != (self.pooling.in_features,) or not bool(torch.isfinite(t).all()):
@@ -374,8 +363,7 @@ def load_policy(path: str | os.PathLike, map_location: str | torch.device = "cpu
         policy.set_action_norm(cfg["action_center"], cfg["action_scale"])
     policy.set_action_relative(bool(cfg.get("action_relative", False)))
     if "feature_norm" in cfg:
-        fn = cfg["feature_norm"]
-        policy.set_feature_stats(fn["mean"], fn["std"], fn.get("token_mean"), fn.get("token_std"))
+        policy.set_feature_stats(*(cfg["feature_norm"].get(k) for k in ("mean", "std", "token_mean", "token_std")))
     policy.load_state_dict(state, strict=True)
     policy.to(map_location).eval()
     return policy, cfg

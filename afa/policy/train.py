@@ -5,9 +5,8 @@
 cast per batch), trains on every frame of the demos and, when the validation demonstrations are given
 (``demos.n_val_episodes`` > 0: their own layouts and file), logs their loss. Every seed trains in one
 process through a seed strategy (:mod:`afa.policy.seeds`: stacked parameters on a GPU, one after another on a CPU).
-
-Writes per seed: ``policy.pt`` (:mod:`afa.io.checkpoint`), ``train_curve.csv`` and ``train_curve.png``,
-each atomically (a killed job leaves no file a rerun would trust).
+Writes per seed: ``policy.pt`` (:mod:`afa.io.checkpoint`), ``train_curve.csv`` and ``train_curve.png``, each
+atomically (a killed job leaves no file a rerun would trust).
 """
 
 from __future__ import annotations
@@ -33,11 +32,11 @@ from afa.io import atomic_path
 from afa.io import demos as demos_file
 from afa.io import features as features_file
 from afa.policy.model import ACTION_NORMS, Policy, save_policy
+from afa.policy.normalise import feature_stats
 from afa.policy.pooling import Pooling, create_pooling
 from afa.policy.seeds import make_strategy
 
 __all__ = ["TrainConfig", "TrainData", "load_training_data", "fit", "train_policies", "lr_at"]
-
 log = logging.getLogger("afa.policy.train")
 
 
@@ -177,30 +176,6 @@ def _val_losses(strategy: Any, inputs: _Inputs, val_idx: np.ndarray, n_seeds: in
     return (tot / (len(val_idx) * inputs.a.shape[1])).tolist()
 
 
-def _feature_stats(data: TrainData, train_idx: np.ndarray, uses_tokens: bool,
-                   block: int = 256) -> tuple[torch.Tensor, ...]:
-    """Per-channel mean and std (population) of the training frames' global features, and of their tokens
-    when the pooling reads them (over frames and token positions; float64 sums over blocks of frames)."""
-    g = data.global_feat[train_idx].double()
-    out: list[Any] = [g.mean(0).float(), g.std(0, unbiased=False).float()]
-    if uses_tokens and data.tokens is not None:
-        c = data.tokens.shape[-1]
-        s = torch.zeros(c, dtype=torch.float64)
-        s2 = torch.zeros(c, dtype=torch.float64)
-        n = 0
-        idx = torch.as_tensor(train_idx)
-        for start in range(0, len(idx), block):
-            t = data.tokens[idx[start : start + block]].double().reshape(-1, c)
-            s += t.sum(0)
-            s2 += (t * t).sum(0)
-            n += len(t)
-        mean = s / n
-        out += [mean.float(), (s2 / n - mean * mean).clamp_min(0).sqrt().float()]
-    else:
-        out += [None, None]
-    return tuple(out)
-
-
 def _init_policies(data: TrainData, pooling: str, pooling_params: dict[str, Any], seeds: list[int],
                    cfg: TrainConfig, train_idx: np.ndarray, device: torch.device, action_norm: str) -> list[Policy]:
     policies = [build_policy(s, pooling, int(data.global_feat.shape[1]), data.grid, pooling_params, cfg,
@@ -211,7 +186,9 @@ def _init_policies(data: TrainData, pooling: str, pooling_params: dict[str, Any]
         policies[0].pooling.check_tokens(int(data.tokens.shape[1]))
     pmean = data.proprio[train_idx].mean(0)
     pstd = data.proprio[train_idx].std(0, unbiased=False)
-    feats = _feature_stats(data, train_idx, policies[0].pooling.uses_tokens) if cfg.feature_norm else None
+    feats = None
+    if cfg.feature_norm:
+        feats = feature_stats(data.global_feat, data.tokens if policies[0].pooling.uses_tokens else None, train_idx)
     for p in policies:
         p.set_proprio_stats(pmean, pstd)
         if feats is not None:

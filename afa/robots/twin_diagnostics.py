@@ -29,11 +29,9 @@ from __future__ import annotations
 import csv
 import json
 import logging
-import math
 import os
 import time
 from collections.abc import Sequence
-from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -41,115 +39,21 @@ import numpy as np
 import torch
 
 from afa.io import atomic_path
+from afa.robots.twin_state import (
+    Replay,
+    privileged_input,
+    replay_expert,
+    rollout_state_policy,
+    train_state_policy,
+)
 
 __all__ = ["Replay", "replay_expert", "privileged_input", "train_state_policy", "rollout_state_policy",
-           "colour_centroids", "image_sensitivity", "run_ladder", "COLUMNS"]
+           "colour_centroids", "image_sensitivity", "run_ladder", "COLUMNS"]  # the state policies: afa.robots.twin_state
 
 log = logging.getLogger("afa.robots.twin_diagnostics")
 COLUMNS = ("rung", "subject", "measure", "value", "n", "note")
 #: The box's colour in the top camera: blue well above red and green (``afa.sim.so101.scene``'s box).
 _BLUE_MIN, _BLUE_MARGIN = 90, 40
-
-
-@dataclass
-class Replay:
-    """The expert re-run on layouts without rendering: per frame (N), as the recording saw it before each action."""
-
-    state: np.ndarray  # (N, 6) joints, follower units
-    action: np.ndarray  # (N, 6) the expert's targets
-    box: np.ndarray  # (N, 4) box x, y, z (m) and yaw (rad)
-    step: np.ndarray  # (N,)
-    episode: np.ndarray  # (N,)
-    phase: np.ndarray  # (N,) the expert's phase name at the action
-    scores: list[float]
-
-
-def _box_pose(sim: Any) -> np.ndarray:
-    q = sim.data.qpos[sim.box_qadr : sim.box_qadr + 7]
-    w, x, y, z = q[3:7]
-    return np.array([q[0], q[1], q[2], math.atan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z))])
-
-
-def replay_expert(layouts: Sequence[Any], max_steps: int, sim: Any = None) -> Replay:
-    """Run the scripted expert on each layout as ``afa.sim.so101.record.run_expert`` does (no noise)."""
-    from afa.sim.so101 import TwinSim
-    from afa.sim.so101.expert import Expert
-    from afa.sim.so101.record import SETTLE_STEPS
-
-    sim = sim or TwinSim()
-    rows: dict[str, list] = {k: [] for k in ("state", "action", "box", "step", "episode", "phase")}
-    scores = []
-    for e, layout in enumerate(layouts):
-        sim.reset(layout)
-        expert = Expert(sim)
-        settle = 0
-        for t in range(max_steps):
-            state, box = sim.joints.copy(), _box_pose(sim)
-            action = expert.act()
-            for k, v in (("state", state), ("action", action), ("box", box), ("step", t), ("episode", e),
-                         ("phase", expert.phase.value)):  # fmt: skip
-                rows[k].append(v)
-            sim.step(action)
-            settle += expert.done
-            if settle >= SETTLE_STEPS:
-                break
-        scores.append(sim.score())
-    return Replay(np.asarray(rows["state"]), np.asarray(rows["action"]), np.asarray(rows["box"]),
-                  np.asarray(rows["step"]), np.asarray(rows["episode"]), np.asarray(rows["phase"]), scores)
-
-
-def privileged_input(box: np.ndarray) -> np.ndarray:
-    """The privileged policy's 'image feature': box x, y, z (m) and its yaw as sin / cos of 4 x yaw (a cube
-    repeats every 90 degrees), (N, 5)."""
-    box = np.asarray(box, np.float64).reshape(-1, 4)
-    return np.column_stack([box[:, :3], np.sin(4 * box[:, 3]), np.cos(4 * box[:, 3])]).astype(np.float32)
-
-
-def train_state_policy(rep: Replay, kind: str, cfg: Any, seed: int = 0) -> Any:
-    """The twin's learner (``global`` pooling + MLP, min-max actions) on the replay, given the box pose
-    (``kind="privileged"``) or zeros in its place (``"proprio"``: the joints only).
-
-    The pose is z-scored with the training frames' statistics (``feature_norm``), as the joints always are:
-    unscaled, 5 mm of box position is 0.005 of an input the MLP must resolve (docs/twin-run/ladder: 15 of 40
-    held-out layouts placed unscaled, 33 of 40 z-scored, at 10,000 steps)."""
-    import dataclasses
-
-    from afa.policy.train import TrainData, fit
-
-    if kind not in ("privileged", "proprio"):
-        raise ValueError(f"unknown state policy {kind!r}; allowed: privileged, proprio")
-    g = privileged_input(rep.box)
-    if kind == "proprio":
-        g = np.zeros_like(g)
-    data = TrainData(global_feat=torch.from_numpy(g), tokens=None,
-                     proprio=torch.from_numpy(rep.state.astype(np.float32)),
-                     actions=torch.from_numpy(rep.action.astype(np.float32)), episode=rep.episode)
-    cfg = dataclasses.replace(cfg, feature_norm=True)
-    return fit(data, "global", [seed], cfg, action_norm="minmax", progress=False)[0]
-
-
-def rollout_state_policy(policy: Any, kind: str, layouts: Sequence[Any], max_steps: int, sim: Any = None,
-                         low: np.ndarray | None = None, high: np.ndarray | None = None) -> list[dict[str, Any]]:
-    """Closed-loop rollouts of a state policy on ``layouts`` without rendering: score, lifted, placed per rollout.
-
-    ``low``/``high``: the per-joint limits the deploy path clamps to (the training actions' range)."""
-    from afa.sim.so101 import TwinSim
-
-    sim = sim or TwinSim()
-    out = []
-    for layout in layouts:
-        sim.reset(layout)
-        for _ in range(max_steps):
-            g = privileged_input(_box_pose(sim))
-            if kind == "proprio":
-                g = np.zeros_like(g)
-            a = policy.act(None, torch.from_numpy(g), torch.tensor(sim.joints[None], dtype=torch.float32),
-                           deterministic=True)[0].numpy().astype(np.float64)  # fmt: skip
-            if low is not None:
-                a = np.clip(a, low, high)
-            sim.step(a)
-        out.append({"score": sim.score(), "lifted": bool(sim.lifted), "placed": sim.placed()})
-    return out
 
 
 def colour_centroids(images: np.ndarray) -> np.ndarray:

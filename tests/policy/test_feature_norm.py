@@ -53,5 +53,5 @@ def test_off_by_default_leaves_the_checkpoint_as_it_was(tmp_path):
     data = _data()
     cfg = TrainConfig(steps=2, batch_size=8, lr=1e-3, warmup_steps=1, hidden=(8,), eval_every=2, device="cpu")
     pol = fit(data, "global", [0], cfg, progress=False)[0].policy
-    assert not pol.has_feature_norm and "feature_norm" not in pol.model_config()
+    assert pol.feature_std is None and "feature_norm" not in pol.model_config()
     assert not any("feature" in k or "token_" in k for k in pol.state_dict())

@@ -11,6 +11,8 @@ import torch
 
 os.environ.setdefault("MUJOCO_GL", "egl")
 
+from conftest import import_features_train  # noqa: E402
+
 from afa.sim.so101 import TwinSim, sample_layout  # noqa: E402
 
 
@@ -151,7 +153,6 @@ def test_the_ladder_end_to_end_at_tiny_size(tmp_path):
     """Record -> import -> features -> both poolings trained -> in-domain rollouts -> every rung of the ladder
     (48 x 48 frames, a random-weight ViT, 30 training steps): each rung writes its rows, the report its files."""
     import pandas as pd
-    from conftest import import_features_train
 
     from afa.policy.train import TrainConfig
     from afa.robots.source import RealDataset

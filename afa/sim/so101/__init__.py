@@ -9,9 +9,20 @@ through LeRobot's dataset writer). The robot interface on top of it is ``afa.rob
 
 from afa.sim.so101.assets import JOINTS
 from afa.sim.so101.env import FPS, HOME_DEG, TwinSim, score_of
+from afa.sim.so101.expert import Expert
 from afa.sim.so101.layout import DOMAINS, Layout, sample_layout
-from afa.sim.so101.record import CAMERA_KEYS, DEMO_SEED, TASK, VIEWS, expert_success, record_demos, run_expert
+from afa.sim.so101.record import (
+    CAMERA_KEYS,
+    DEMO_SEED,
+    SETTLE_STEPS,
+    TASK,
+    VIEWS,
+    expert_success,
+    record_demos,
+    run_expert,
+)
 from afa.sim.so101.scene import CAMERAS
 
 __all__ = ["JOINTS", "FPS", "HOME_DEG", "TwinSim", "score_of", "DOMAINS", "Layout", "sample_layout", "CAMERA_KEYS",
-           "VIEWS", "DEMO_SEED", "TASK", "expert_success", "record_demos", "run_expert", "CAMERAS"]
+           "VIEWS", "DEMO_SEED", "TASK", "expert_success", "record_demos", "run_expert", "CAMERAS", "Expert",
+           "SETTLE_STEPS"]

@@ -26,7 +26,7 @@ from afa.core.utils import stable_hash
 from afa.io import atomic_path
 from afa.sim.so101.assets import JOINTS
 
-__all__ = ["TASK", "CAMERA_KEYS", "VIEWS", "DEMO_SEED", "run_expert", "record_demos", "expert_success"]
+__all__ = ["TASK", "CAMERA_KEYS", "VIEWS", "DEMO_SEED", "SETTLE_STEPS", "run_expert", "record_demos", "expert_success"]
 
 log = logging.getLogger("afa.sim.so101")
 TASK = "pick up the blue box and place it in the tin can"
