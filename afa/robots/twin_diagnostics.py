@@ -131,85 +131,63 @@ def _pre_grasp(actions: np.ndarray, episode: np.ndarray) -> np.ndarray:
     return keep
 
 
-def run_ladder(dataset_root: str | os.PathLike, demos_path: str | os.PathLike, test_demos_path: str | os.PathLike,
-               features_path: str | os.PathLike, test_features_path: str | os.PathLike,
-               policies: dict[str, Sequence[str | os.PathLike]], eval_csvs: Sequence[str | os.PathLike],
-               out_md: str | os.PathLike, out_csv: str | os.PathLike, out_png: str | os.PathLike, train_cfg: Any,
-               max_steps: int, demo_max_steps: int, n_train_layouts: int = 10, weights_dir: str = "resources/weights",
-               height: int = 224, width: int = 224) -> list[dict[str, Any]]:
-    """Measure every rung (module docstring) and write the report, its CSV and its figure (each atomically).
+class _Rows(list):
+    """The report's rows; ``add`` appends one and logs it."""
 
-    ``policies``: pooling -> the policy checkpoints of every seed (seed order); the first is seed 0's.
-    ``eval_csvs``: the in-domain rollouts of ``twin_eval`` (the held-out closed loop).
-    """
-    import pandas as pd
-
-    from afa.core.probe import ridge_probe
-    from afa.io import demos as demos_file
-    from afa.io import features as features_file
-    from afa.policy import load_policy
-    from afa.sim.so101 import TwinSim, sample_layout
-
-    t0 = time.perf_counter()
-    root = Path(dataset_root)
-    rows: list[dict[str, Any]] = []
-
-    def add(rung: str, subject: str, measure: str, value: float, n: int, note: str = "") -> None:
-        rows.append({"rung": rung, "subject": subject, "measure": measure, "value": float(value), "n": int(n),
+    def add(self, rung: str, subject: str, measure: str, value: float, n: int, note: str = "") -> None:
+        self.append({"rung": rung, "subject": subject, "measure": measure, "value": float(value), "n": int(n),
                      "note": note})
         log.info("%s | %s | %s = %.4g (n=%d) %s", rung, subject, measure, value, n, note)
 
-    demos = demos_file.read_demos(demos_path, ("proprio", "actions", "episode", "step", "images"))
-    test = demos_file.read_demos(test_demos_path, ("proprio", "actions", "episode", "step"))
-    lerobot = json.loads(demos["attrs"]["lerobot"])
-    train_eps = [int(e) for e in lerobot["episodes"]]
-    test_eps = [int(e) for e in json.loads(test["attrs"]["lerobot"])["episodes"]]
-    sim = TwinSim(height, width)
-    train_layouts, test_layouts = _layouts(root, train_eps), _layouts(root, test_eps)
 
-    # 3. privileged / proprio-only (first: it needs no image and says the most)
-    rep = replay_expert(train_layouts, demo_max_steps, sim)
-    gap = _check_replay(rep, demos, "training demonstrations")
-    rep_test = replay_expert(test_layouts, demo_max_steps, sim)
-    _check_replay(rep_test, test, "held-out demonstrations")
+def _rung_state(rows: _Rows, rep: Replay, rep_test: Replay, train_layouts: list, heldout: list, train_cfg: Any,
+                max_steps: int, n_train_layouts: int, sim: Any) -> dict[str, Any]:
+    """Rung 3: the privileged and proprioception-only policies; returns their training curves."""
     low, high = rep.action.min(0), rep.action.max(0)
-    seeds_eval = sorted({int(r["seed"]) for p in eval_csvs for r in csv.DictReader(open(p))}) or [0]
-    n_roll = max(int(r["rollout"]) for p in eval_csvs for r in csv.DictReader(open(p))) + 1
-    heldout = [sample_layout("id", s, r) for s in seeds_eval for r in range(n_roll)]
-    state_curves = {}
+    curves = {}
     for kind in ("privileged", "proprio"):
         res = train_state_policy(rep, kind, train_cfg)
-        state_curves[kind] = res.curve
-        pol = res.policy
+        curves[kind] = res.curve
         g = privileged_input(rep_test.box) if kind == "privileged" else np.zeros((len(rep_test.box), 5), np.float32)
         with torch.no_grad():
-            pred = pol.act(None, torch.from_numpy(g), torch.from_numpy(rep_test.state.astype(np.float32)),
-                           deterministic=True)  # fmt: skip
+            pred = res.policy.act(None, torch.from_numpy(g), torch.from_numpy(rep_test.state.astype(np.float32)),
+                                  deterministic=True)  # fmt: skip
         err = _rmse(pred, torch.from_numpy(rep_test.action.astype(np.float32)))
-        add("3 state policy", kind, "held-out demos RMSE, arm joints (deg)", err[:5].mean(), len(g))
+        rows.add("3 state policy", kind, "held-out demos RMSE, arm joints (deg)", err[:5].mean(), len(g))
         for where, lays in (("training layouts", train_layouts[:n_train_layouts]), ("held-out layouts", heldout)):
-            outs = rollout_state_policy(pol, kind, lays, max_steps, sim, low, high)
-            add("3 state policy", kind, f"closed-loop success on {where} (%)",
-                100 * np.mean([o["score"] == 1.0 for o in outs]), len(outs))
-            add("3 state policy", kind, f"closed-loop mean score on {where} (%)",
-                100 * np.mean([o["score"] for o in outs]), len(outs))
+            outs = rollout_state_policy(res.policy, kind, lays, max_steps, sim, low, high)
+            rows.add("3 state policy", kind, f"closed-loop success on {where} (%)",
+                     100 * np.mean([o["score"] == 1.0 for o in outs]), len(outs))
+            rows.add("3 state policy", kind, f"closed-loop mean score on {where} (%)",
+                     100 * np.mean([o["score"] for o in outs]), len(outs))
+    return curves
 
-    # 1. fit
+
+def _rung_curves(rows: _Rows, policies: dict[str, Sequence[Any]]) -> dict[tuple[str, int], Any]:
+    """Rung 1, the curves: final train loss, final and lowest held-out loss of every (pooling, seed)."""
+    import pandas as pd
+
     curves = {}
     for pooling, paths in policies.items():
         for k, p in enumerate(paths):
-            cpath = Path(p).parent / "train_curve.csv"
-            c = pd.read_csv(cpath)
+            c = pd.read_csv(Path(p).parent / "train_curve.csv")
             curves[(pooling, k)] = c
-            last = c.iloc[-1]
-            add("1 fit", f"{pooling} seed {k}", "final train loss (normalised MSE)", last["train_loss"], int(last["step"]))
+            last, who = c.iloc[-1], f"{pooling} seed {k}"
+            rows.add("1 fit", who, "final train loss (normalised MSE)", last["train_loss"], int(last["step"]))
             if np.isfinite(last["val_loss"]):
                 best = c.loc[c["val_loss"].idxmin()]
-                add("1 fit", f"{pooling} seed {k}", "final held-out loss", last["val_loss"], int(last["step"]))
-                add("1 fit", f"{pooling} seed {k}", "lowest held-out loss", best["val_loss"], int(best["step"]),
-                    f"at step {int(best['step'])}")
-    feats = features_file.load_features(features_path, tokens=True, attention=False)
-    tfeats = features_file.load_features(test_features_path, tokens=True, attention=False)
+                rows.add("1 fit", who, "final held-out loss", last["val_loss"], int(last["step"]))
+                rows.add("1 fit", who, "lowest held-out loss", best["val_loss"], int(best["step"]),
+                         f"at step {int(best['step'])}")
+    return curves
+
+
+def _rung_errors(rows: _Rows, policies: dict[str, Sequence[Any]], feats: Any, tfeats: Any, demos: dict, test: dict,
+                 names: Sequence[str]) -> tuple[dict[str, np.ndarray], dict[str, np.ndarray]]:
+    """Rung 1's held-out errors (per joint, per step index) and rung 5 (sensitivity), seed 0 of each pooling;
+    returns the per-step errors and each token pooling's pooled output on the training frames (for rung 4)."""
+    from afa.policy import load_policy
+
     tok, glob = torch.from_numpy(feats.tokens), torch.from_numpy(feats.global_feat)
     ttok, tglob = torch.from_numpy(tfeats.tokens), torch.from_numpy(tfeats.global_feat)
     prop, act = torch.from_numpy(demos["proprio"]), torch.from_numpy(demos["actions"])
@@ -225,22 +203,27 @@ def run_ladder(dataset_root: str | os.PathLike, demos_path: str | os.PathLike, t
                 pooled[pooling] = torch.cat([pol.pooling(tok[i:i + 256].float(), glob[i:i + 256])
                                              for i in range(0, len(tok), 256)]).numpy()  # fmt: skip
         err = _rmse(pred, tact)
-        for j, name in enumerate(lerobot["action_names"]):
-            add("1 fit", f"{pooling} seed 0", f"held-out demos RMSE {name}", err[j], len(tact))
-        sq = ((pred - tact)[:, :5] ** 2).mean(1).numpy()
-        steps = test["step"]
+        for j, name in enumerate(names):
+            rows.add("1 fit", f"{pooling} seed 0", f"held-out demos RMSE {name}", err[j], len(tact))
+        sq, steps = ((pred - tact)[:, :5] ** 2).mean(1).numpy(), test["step"]
         step_err[pooling] = np.array([np.sqrt(sq[steps == t].mean()) for t in range(int(steps.max()) + 1)])
-        # 5. sensitivity
         s = image_sensitivity(pol, tok if use_tok else None, glob, prop, act, demos["episode"], demos["step"])
-        add("5 sensitivity", f"{pooling} seed 0", "action change when the image is swapped / expert's change",
-            s["ratio"], s["n"], f"policy {s['policy_change']:.2f}, expert {s['expert_change']:.2f} deg")
+        rows.add("5 sensitivity", f"{pooling} seed 0", "action change when the image is swapped / expert's change",
+                 s["ratio"], s["n"], f"policy {s['policy_change']:.2f}, expert {s['expert_change']:.2f} deg")
+    return step_err, pooled
 
-    # 2. closed loop on training layouts through the deploy path, lossless frames
+
+def _rung_closed_loop(rows: _Rows, policies: dict[str, Sequence[Any]], kept: list[int], train_eps: list[int],
+                      eval_csvs: Sequence[Any], max_steps: int, n_train_layouts: int, weights_dir: str, height: int,
+                      width: int) -> None:
+    """Rung 2: seed 0's policies on their own training layouts through the deploy path; the held-out rollouts."""
+    import pandas as pd
+
     from afa.robots.deploy import PolicyRunner, run_loop
     from afa.robots.twin import make_twin
     from afa.sim.so101 import DEMO_SEED
 
-    kept = json.loads((root / "afa_twin.json").read_text())["layout_rollouts"]
+    ev = pd.concat([pd.read_csv(p) for p in eval_csvs])
     for pooling, paths in policies.items():
         runner = PolicyRunner.load(str(paths[0]), weights_dir=weights_dir)
         scores = []
@@ -249,39 +232,84 @@ def run_ladder(dataset_root: str | os.PathLike, demos_path: str | os.PathLike, t
             runner.check_robot(robot)
             run_loop(robot, runner, runner.fps, max_steps, clock=lambda: 0.0, sleep=lambda _s: None, echo=log.debug)
             scores.append(robot.result["score"])
-        add("2 closed loop", f"{pooling} seed 0", "success on training layouts (%)",
-            100 * np.mean([s == 1.0 for s in scores]), len(scores))
-        ev = pd.concat([pd.read_csv(p) for p in eval_csvs])
-        ev = ev[ev["pooling"] == pooling]
-        add("2 closed loop", f"{pooling} all seeds", "success on held-out layouts (%)",
-            100 * float((ev["score"] == 1.0).mean()), len(ev), "the table's in-domain rollouts")
+        rows.add("2 closed loop", f"{pooling} seed 0", "success on training layouts (%)",
+                 100 * np.mean([s == 1.0 for s in scores]), len(scores))
+        mine = ev[ev["pooling"] == pooling]
+        rows.add("2 closed loop", f"{pooling} all seeds", "success on held-out layouts (%)",
+                 100 * float((mine["score"] == 1.0).mean()), len(mine), "the table's in-domain rollouts")
 
-    # 4. probe
+
+def _rung_probe(rows: _Rows, demos: dict, train_layouts: list, feats: Any, pooled: dict[str, np.ndarray]) -> None:
+    """Rung 4: the box's (x, y) and yaw from each input, on the frames before the grasp."""
+    from afa.core.probe import ridge_probe
+
     pre = _pre_grasp(demos["actions"], demos["episode"])
-    lay_of = {e: train_layouts[e] for e in range(len(train_layouts))}
     ep = demos["episode"][pre]
-    target = np.array([[*(1000 * lay_of[e].box_xy), np.rad2deg(lay_of[e].box_yaw - lay_of[e].box_angle)] for e in ep])
-    inputs = {"PVR global feature": feats.global_feat[pre], "flattened tokens": feats.tokens[pre].reshape(int(pre.sum()), -1),
-              "colour centroid": colour_centroids(demos["images"][pre])}
-    for pooling, z in pooled.items():
-        inputs[f"{pooling} pooled output"] = z[pre]
-    mean_err = np.sqrt(((target[:, :2] - target[:, :2].mean(0)) ** 2).sum(1)).mean()
-    add("4 probe", "predict the mean", "box position error (mm)", mean_err, len(target))
-    add("4 probe", "predict the mean", "box yaw error (deg)", np.abs(target[:, 2] - target[:, 2].mean()).mean(), len(target))
+    lay = [train_layouts[e] for e in ep]
+    target = np.array([[*(1000 * x.box_xy), np.rad2deg(x.box_yaw - x.box_angle)] for x in lay])
+    inputs = {"PVR global feature": feats.global_feat[pre],
+              "flattened tokens": feats.tokens[pre].reshape(int(pre.sum()), -1),
+              "colour centroid": colour_centroids(demos["images"][pre]),
+              **{f"{p} pooled output": z[pre] for p, z in pooled.items()}}
+    n = len(target)
+    rows.add("4 probe", "predict the mean", "box position error (mm)",
+             np.sqrt(((target[:, :2] - target[:, :2].mean(0)) ** 2).sum(1)).mean(), n)
+    rows.add("4 probe", "predict the mean", "box yaw error (deg)", np.abs(target[:, 2] - target[:, 2].mean()).mean(), n)
     n_groups = len(np.unique(ep))
     if n_groups < 3:
-        add("4 probe", "all inputs", "skipped", float("nan"), n_groups, "fewer than 3 training demonstrations")
-        inputs = {}
+        rows.add("4 probe", "all inputs", "skipped", float("nan"), n_groups, "fewer than 3 training demonstrations")
+        return
     for name, X in inputs.items():
         pred, lams = ridge_probe(X.astype(np.float32), target, ep, k=min(5, n_groups))
         pos = np.sqrt(((pred[:, :2] - target[:, :2]) ** 2).sum(1)).mean()
-        add("4 probe", name, "box position error (mm)", pos, len(target), f"pre-grasp frames; ridge lambda {lams}")
-        add("4 probe", name, "box yaw error (deg)", np.abs(pred[:, 2] - target[:, 2]).mean(), len(target))
-    sim.close()
+        rows.add("4 probe", name, "box position error (mm)", pos, n, f"pre-grasp frames; ridge lambda {lams}")
+        rows.add("4 probe", name, "box yaw error (deg)", np.abs(pred[:, 2] - target[:, 2]).mean(), n)
 
+
+def run_ladder(dataset_root: str | os.PathLike, demos_path: str | os.PathLike, test_demos_path: str | os.PathLike,
+               features_path: str | os.PathLike, test_features_path: str | os.PathLike,
+               policies: dict[str, Sequence[str | os.PathLike]], eval_csvs: Sequence[str | os.PathLike],
+               out_md: str | os.PathLike, out_csv: str | os.PathLike, out_png: str | os.PathLike, train_cfg: Any,
+               max_steps: int, demo_max_steps: int, n_train_layouts: int = 10, weights_dir: str = "resources/weights",
+               height: int = 224, width: int = 224) -> list[dict[str, Any]]:
+    """Measure every rung (module docstring) and write the report, its CSV and its figure (each atomically).
+
+    ``policies``: pooling -> the policy checkpoints of every seed (seed order); the first is seed 0's.
+    ``eval_csvs``: the in-domain rollouts of ``twin_eval`` (the held-out closed loop).
+    """
+    from afa.io import demos as demos_file
+    from afa.io import features as features_file
+    from afa.sim.so101 import TwinSim, sample_layout
+
+    t0 = time.perf_counter()
+    root, rows = Path(dataset_root), _Rows()
+    demos = demos_file.read_demos(demos_path, ("proprio", "actions", "episode", "step", "images"))
+    test = demos_file.read_demos(test_demos_path, ("proprio", "actions", "episode", "step"))
+    lerobot = json.loads(demos["attrs"]["lerobot"])
+    train_eps = [int(e) for e in lerobot["episodes"]]
+    test_eps = [int(e) for e in json.loads(test["attrs"]["lerobot"])["episodes"]]
+    sim = TwinSim(height, width)
+    train_layouts, test_layouts = _layouts(root, train_eps), _layouts(root, test_eps)
+    rep = replay_expert(train_layouts, demo_max_steps, sim)
+    gap = _check_replay(rep, demos, "training demonstrations")
+    rep_test = replay_expert(test_layouts, demo_max_steps, sim)
+    _check_replay(rep_test, test, "held-out demonstrations")
+    evals = [r for p in eval_csvs for r in csv.DictReader(open(p))]
+    heldout = [sample_layout("id", s, r) for s in sorted({int(x["seed"]) for x in evals})
+               for r in range(max(int(x["rollout"]) for x in evals) + 1)]  # fmt: skip
+    state_curves = _rung_state(rows, rep, rep_test, train_layouts, heldout, train_cfg, max_steps, n_train_layouts, sim)
+    curves = _rung_curves(rows, policies)
+    feats = features_file.load_features(features_path, tokens=True, attention=False)
+    tfeats = features_file.load_features(test_features_path, tokens=True, attention=False)
+    step_err, pooled = _rung_errors(rows, policies, feats, tfeats, demos, test, lerobot["action_names"])
+    kept = json.loads((root / "afa_twin.json").read_text())["layout_rollouts"]
+    _rung_closed_loop(rows, policies, kept, train_eps, eval_csvs, max_steps, n_train_layouts, weights_dir, height,
+                      width)  # fmt: skip
+    _rung_probe(rows, demos, train_layouts, feats, pooled)
+    sim.close()
     _write(rows, out_csv, out_md, gap, time.perf_counter() - t0)
     _figure(curves, state_curves, step_err, out_png)
-    return rows
+    return list(rows)
 
 
 def _write(rows: list[dict[str, Any]], out_csv: Any, out_md: Any, gap: float, seconds: float) -> None:

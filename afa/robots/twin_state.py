@@ -80,7 +80,7 @@ def train_state_policy(rep: Replay, kind: str, cfg: Any, seed: int = 0) -> Any:
     held-out layouts placed unscaled, 33 of 40 z-scored, at 10,000 steps)."""
     import dataclasses
 
-    from afa.policy import TrainData, fit
+    from afa.policy.learner import TrainData, fit
 
     if kind not in ("privileged", "proprio"):
         raise ValueError(f"unknown state policy {kind!r}; allowed: privileged, proprio")
