@@ -5,7 +5,8 @@ localrules:
 rule fingerprint:
     """The machine, numeric mode and library versions of this results tree (afa.core.fingerprint): the run's
     manifest results/fingerprint.json, and reports/fingerprint.md for the top of a snapshot's README. Written
-    again when the machine key changes (another CPU, mode or package version); nothing depends on it."""
+    again when the machine key changes (another CPU, mode or package version); nothing depends on it.
+    """
     output:
         json="results/fingerprint.json",
         md="reports/fingerprint.md",

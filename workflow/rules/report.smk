@@ -7,7 +7,8 @@ rule report:
     """Success per (PVR, pooling, domain): IQM per task averaged across tasks (the paper's) with 95%
     stratified-bootstrap intervals, the pooled IQM beside it; paired differences AFA - raw PVR, SS, TL; the
     averages over PVRs; the capacity of each policy; Fig. 4; the raw per-run results (reports/runs.csv), from
-    which `python -m afa.report rerender` re-renders the success tables and Fig. 4 of a snapshot."""
+    which `python -m afa.report rerender` re-renders the success tables and Fig. 4 of a snapshot.
+    """
     input:
         rollouts=all_rollouts(),
         policies=report_policies(),
