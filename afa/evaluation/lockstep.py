@@ -182,8 +182,9 @@ def run_rollouts(policy: Any, pvr: Any, env_cfg: Any, cfg: Any, seed: int, devic
     Args:
         policy: an ``afa.policy.model.Policy`` in eval mode on ``device``; pvr: an ``afa.pvr.PVR`` on ``device``.
         env_cfg: ``afa.sim.metaworld.EnvConfig`` of the task. seed: the policy's training seed (seeds the actions).
-        timings: if given, seconds per component are added to it: ``reset`` (layout, scene, first render),
-            ``env_step`` (physics + render), ``pvr``, ``policy``, ``sample``.
+        timings: if given, seconds per component are added to it: ``make_envs`` (building the lockstep
+            environments), ``reset`` (layout, scene, first render), ``env_step`` (physics + render), ``pvr``,
+            ``policy``, ``sample``.
         keep_frames: keep a few frames of rollout 0 of each domain (for the report's strip).
         env_factory: builds one environment from ``env_cfg`` (default ``afa.sim.metaworld.VisuomotorEnv``; tests pass a
             subclass that injects simulator faults).
@@ -218,7 +219,7 @@ def run_actor_rollouts(actor: Callable[[list[_Slot], dict[str, float]], np.ndarr
     from afa.sim.metaworld import VisuomotorEnv
 
     t = timings if timings is not None else {}
-    for k in ("reset", "env_step", "pvr", "policy", "sample"):
+    for k in ("make_envs", "reset", "env_step", "pvr", "policy", "sample"):
         t.setdefault(k, 0.0)
     jobs = [(d, i) for d in cfg.domains for i in range(cfg.n_rollouts)]
     n_envs = min(cfg.n_envs, len(jobs))
@@ -229,8 +230,10 @@ def run_actor_rollouts(actor: Callable[[list[_Slot], dict[str, float]], np.ndarr
         bar = tqdm(total=len(jobs), desc=f"eval {name} seed{seed}", unit="rollout", leave=False)
     envs: list[Any] = []
     try:
+        t0 = time.perf_counter()
         for _ in range(n_envs):
             envs.append((env_factory or VisuomotorEnv)(env_cfg))
+        t["make_envs"] += time.perf_counter() - t0
         sched = SlotScheduler(envs, jobs, seed, env_cfg.task, cfg.max_steps, keep_frames, t, bar)
         for s in sched.slots:
             sched.start(s)

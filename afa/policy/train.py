@@ -1,10 +1,11 @@
 """Stage ``train``: behaviour cloning of pooling + MLP policies on cached PVR features.
 
 ``train_policies(features, demos, pooling, pooling_params, seeds, cfg, out_dirs)`` reads the feature cache
-(:mod:`afa.io.features`) and the demos (:mod:`afa.io.demos`) once into memory (tokens stay float16 and are
-cast per batch), trains on every frame of the demos and, when the validation demonstrations are given
-(``demos.n_val_episodes`` > 0: their own layouts and file), logs their loss. Every seed trains in one
-process through a seed strategy (:mod:`afa.policy.seeds`: stacked parameters on a GPU, one after another on a CPU).
+(:mod:`afa.io.features`) and the demos (:mod:`afa.io.demos`) once into memory (float16 tokens are cast to
+float32 once where they fit in ``PRECAST_TOKENS_BYTES``, else per batch), trains on every frame of the demos
+and, when the validation demonstrations are given (``demos.n_val_episodes`` > 0: their own layouts and file),
+logs their loss. Every seed trains in one process through a seed strategy (:mod:`afa.policy.seeds`: stacked
+parameters on a GPU, one after another on a CPU).
 Writes per seed: ``policy.pt`` (:mod:`afa.io.checkpoint`), ``train_curve.csv`` and ``train_curve.png``, each
 atomically (a killed job leaves no file a rerun would trust).
 """
@@ -60,7 +61,7 @@ def lr_at(step: int, cfg: TrainConfig, pooling: str | None = None) -> float:
 # -- data -----------------------------------------------------------------------------------------------
 @dataclass
 class TrainData:
-    """Everything training reads, in memory. tokens stay float16 (cast per batch); None when not needed."""
+    """Everything training reads, in memory. tokens stay float16 here (``_Inputs`` casts); None when not needed."""
 
     global_feat: torch.Tensor  # (N, C) float32
     tokens: torch.Tensor | None  # (N, L, C) float16
@@ -152,11 +153,20 @@ class SeedResult:
     curve: list[dict[str, float]]
 
 
+PRECAST_TOKENS_BYTES = 2 << 30
+"""Float16 tokens are cast to float32 once, up front, when the float32 copy fits in this many bytes (on a CPU:
+the default run's caches, 0.1-0.2 GB); larger caches (the paper grid's) stay float16 and are cast per batch.
+The cast is exact either way, so the batches, and every number trained from them, are the same bits; a
+float32 batch is a plain gather, 3-4 x cheaper than gathering float16 and casting (bench/README.md)."""
+
+
 class _Inputs:
     """The training tensors on the device; ``gather`` turns frame indices into model inputs."""
 
     def __init__(self, data: TrainData, uses_tokens: bool, device: torch.device, policy: Policy) -> None:
         self.tokens = data.tokens.to(device) if uses_tokens else None
+        if self.tokens is not None and device.type == "cpu" and self.tokens.numel() * 4 <= PRECAST_TOKENS_BYTES:
+            self.tokens = self.tokens.float()  # exact: float16 -> float32 loses nothing
         self.g, self.p = data.global_feat.to(device), data.proprio.to(device)
         self.a = policy.target_action(data.actions.to(device), self.p)  # the training target (identity for "none")
 
@@ -382,12 +392,15 @@ def train_policies(
     probe = _probe(features_path, pooling, pooling_params)
     if (val_features_path is None) != (val_demos_path is None):
         raise ValueError("give both val_features_path and val_demos_path, or neither")
+    t0 = time.perf_counter()
     data = load_training_data(features_path, demos_path, need_tokens=probe.uses_tokens)
     val = None
     if val_features_path is not None:
         val = load_training_data(val_features_path, val_demos_path, need_tokens=probe.uses_tokens)
+    t1 = time.perf_counter()
     results = fit(data, pooling, seeds, cfg, pooling_params, stacked=stacked, progress=progress,
                   action_norm=action_norm, val_data=val)  # fmt: skip
+    t2 = time.perf_counter()
     task = data.demos_attrs.get("task") or Path(features_path).stem
     pvr = data.attrs.get("pvr") or Path(features_path).parent.name
     configs = []
@@ -397,4 +410,6 @@ def train_policies(
         _write_curve(out, res.curve, f"{pvr} / {pooling} / {task} / seed {res.seed}")
         save_policy(out / "policy.pt", res.policy, config)  # last: its presence means the job finished
         configs.append({**config, **res.policy.model_config()})
+    log.info("pooling %s: seconds per phase: %s", pooling, json.dumps({"load": round(t1 - t0, 2), "fit": round(t2 - t1, 2),
+             "write": round(time.perf_counter() - t2, 2)}))  # fmt: skip
     return configs

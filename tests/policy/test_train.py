@@ -99,6 +99,37 @@ def test_same_seed_same_weights_bit_for_bit(tmp_path, stacked):
         assert x.curve == y.curve
 
 
+@pytest.mark.parametrize("pooling", ["tl", "afa"])
+def test_tokens_cast_once_or_per_batch_train_the_same_bits(tmp_path, monkeypatch, pooling):
+    """Casting the float16 tokens to float32 up front (small caches) is a speed-up only: the weights and the
+    curve equal those of the per-batch cast (large caches) bit for bit."""
+    import afa.policy.train as train_mod
+
+    data = load_training_data(*write_synthetic(tmp_path))
+    val = load_training_data(*write_synthetic(tmp_path, episodes=2, seed=1, name="-val"))
+    cfg = small_cfg(steps=12)
+    once = fit(data, pooling, [4], cfg, PARAMS[pooling], stacked=False, progress=False, val_data=val)[0]
+    assert data.tokens.dtype == torch.float16  # the loaded data itself is left as it was
+    monkeypatch.setattr(train_mod, "PRECAST_TOKENS_BYTES", 0)
+    per_batch = fit(data, pooling, [4], cfg, PARAMS[pooling], stacked=False, progress=False, val_data=val)[0]
+    sa, sb = once.policy.state_dict(), per_batch.policy.state_dict()
+    assert all(torch.equal(sa[k], sb[k]) for k in sa)
+    assert once.curve == per_batch.curve
+
+
+def test_inputs_cast_tokens_once_only_below_the_budget(monkeypatch):
+    import afa.policy.train as train_mod
+
+    data = train_mod.TrainData(global_feat=torch.zeros(3, C), tokens=torch.ones(3, 12, C, dtype=torch.float16),
+                               proprio=torch.zeros(3, 4), actions=torch.zeros(3, 4), episode=np.zeros(3, int))
+    policy = train_mod.build_policy(0, "afa", C, GRID, PARAMS["afa"], small_cfg())
+    assert train_mod._Inputs(data, True, torch.device("cpu"), policy).tokens.dtype == torch.float32
+    monkeypatch.setattr(train_mod, "PRECAST_TOKENS_BYTES", 3 * 12 * C * 4 - 1)
+    inputs = train_mod._Inputs(data, True, torch.device("cpu"), policy)
+    assert inputs.tokens.dtype == torch.float16
+    assert inputs.gather(torch.tensor([0, 2]))[0].dtype == torch.float32
+
+
 def test_overfits_tiny_dataset(tmp_path):
     feat, demos = write_synthetic(tmp_path, episodes=2, steps=16)
     data = load_training_data(feat, demos)
