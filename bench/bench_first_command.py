@@ -4,7 +4,9 @@ Reads a finished run (its ``benchmarks/`` and ``logs/``) and measures, in fresh 
 every job pays before its work starts (the interpreter, Snakemake's script preamble and the job script's own
 imports). Prints one table row per stage:
 
-  jobs, CPU-s        the jobs' own CPU-seconds (Snakemake's benchmark files, column cpu_time) and wall seconds
+  jobs, wall-s       the jobs and their wall seconds (Snakemake's benchmark files)
+  CPU-s              the jobs' own CPU-seconds: from ``--processes`` (each process's rusage at exit, exact), or
+                     else the benchmark files' cpu_time (sampled: it misses part of a job's time)
   start + imports    a fresh ``python`` importing the heavy modules the stage's jobs had imported when they
                      exited (``--processes``: the record of tools/cpu_account/sitecustomize.py), or else what the
                      stage's script imports at its top; least of --repeats, times the jobs
@@ -45,7 +47,7 @@ STAGES = {
     "features": ("features", "features.py"),
     "train": ("train", "train.py"),
     "evaluate": ("evaluate", "evaluate.py"),
-    "analysis/features": ("analysis: frame features", "features.py"),
+    "analysis/features": ("features", "features.py"),  # the same script as the demos' features: one stage
     "analysis/frames": ("analysis: frames", "analysis_frames.py"),
     "analysis/masks": ("analysis: masks", "masks.py"),
     "analysis/metrics": ("analysis: attention metrics", "attention_metrics.py"),
@@ -112,14 +114,21 @@ def script_imports(script: Path) -> str:
     return "\n".join(["from snakemake import script"] + lines)
 
 
-def heavy_imports(record: Path) -> dict[str, str]:
-    """workflow script -> the heavy modules its jobs had imported at exit (the most common set)."""
+def read_processes(record: Path) -> tuple[dict[str, str], dict[str, float], float]:
+    """From a cpu_account record: workflow script -> the heavy modules its jobs had imported at exit (the most
+    common set), workflow script -> its jobs' CPU-seconds, and Snakemake's own CPU-seconds."""
     seen: dict[str, collections.Counter] = collections.defaultdict(collections.Counter)
+    cpu: dict[str, float] = collections.defaultdict(float)
+    snakemake = 0.0
     for line in record.read_text().splitlines():
-        _cpu, heavy, what = line.split("\t")
+        secs, heavy, what = line.split("\t")
         if what.startswith("tmp") and what.count(".") >= 2:  # Snakemake's copy of a job script: tmpXXXX.<script>.py
-            seen[what.split(".", 1)[1]][heavy] += 1
-    return {script: c.most_common(1)[0][0] for script, c in seen.items()}
+            script = what.split(".", 1)[1]
+            seen[script][heavy] += 1
+            cpu[script] += float(secs)
+        elif what == "snakemake":
+            snakemake += float(secs)
+    return {script: c.most_common(1)[0][0] for script, c in seen.items()}, dict(cpu), snakemake
 
 
 def cpu_of(code: str, repeats: int) -> float:
@@ -150,11 +159,13 @@ def main() -> int:
     stages = read_benchmarks(args.run)
     logs = read_logs(args.run)
     floors: dict[str, float] = {}
-    heavy = heavy_imports(args.processes) if args.processes else {}
+    heavy, script_cpu, snakemake_cpu = read_processes(args.processes) if args.processes else ({}, {}, float("nan"))
     bare = cpu_of("pass", args.repeats)
     print(f"interpreter start alone: {bare:.2f} CPU-s")
     rows, total = [], collections.Counter()
     for name, s in stages.items():
+        if script_cpu:
+            s["cpu"] = sum(script_cpu.get(script, 0.0) for script in s["scripts"])
         start = 0.0
         for script, n in s["scripts"].items():
             if script not in floors:
@@ -187,8 +198,8 @@ def main() -> int:
     if args.time:
         whole = gnu_time_cpu(args.time)
         wall = re.search(r"Elapsed \(wall clock\) time \(h:mm:ss or m:ss\): ([0-9:.]+)", args.time.read_text()).group(1)
-        print(f"\nwhole command: {wall} wall, {whole:,.0f} CPU-s; jobs {total['cpu']:,.0f} ({total['cpu'] / whole:.0%}); "
-              f"Snakemake itself and the rest {whole - total['cpu']:,.0f}")  # fmt: skip
+        print(f"\nwhole command: {wall} wall, {whole:,.0f} CPU-s; jobs {total['cpu']:,.0f} ({total['cpu'] / whole:.0%}), "
+              f"Snakemake's own process {snakemake_cpu:,.0f}, the rest {whole - total['cpu'] - snakemake_cpu:,.0f}")  # fmt: skip
     return 0
 
 
