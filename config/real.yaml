@@ -1,5 +1,5 @@
 # The paper's real-world protocol (its Sec. IV-D, Table II) on LeRobot datasets:
-#   snakemake --cores 2 real --configfile config/real.yaml        (offline evaluation; README "Real robots")
+#   snakemake --cores 2 real --configfile config/real.yaml        (offline evaluation; docs/robots.md)
 #   python -m afa.robots.deploy --policy results/policies/dinov3/afa/so101_pick_place/seed0/policy.pt --port ...
 # DINOv3 ViT-B/16 features, the PVR's own global feature ("pvr", raw) against AFA, behaviour cloning as in
 # simulation. --configfile merges over config.yaml; every key that matters is set here.

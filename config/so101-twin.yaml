@@ -34,7 +34,7 @@ twin:
   rollouts: 20
   max_steps: 60
   demo_max_steps: 80
-  noise_deg: 0.0       # DART recording (1.0 with relative actions tried; README "SO-101 twin")
+  noise_deg: 0.0       # DART recording (1.0 with relative actions tried; docs/twin.md)
   video: false         # the cameras as lossless PNG frames: the policies train on the frames the twin renders
                        # (AV1, lerobot-record's default, moved the features further than a new layout does)
   actions: absolute    # or relative: offsets from the present joint state

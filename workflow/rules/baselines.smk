@@ -1,5 +1,5 @@
 # LeRobot's own policies (ACT, Diffusion Policy) as baselines: trained by lerobot-train on the exported
-# dataset of a task, evaluated on the poolings' scenes (README "LeRobot baselines").
+# dataset of a task, evaluated on the poolings' scenes (docs/paper-protocol.md, "LeRobot baselines").
 
 
 rule baseline_train:

@@ -314,7 +314,7 @@ def final_targets():
     return targets
 
 
-# ---- Real robots: LeRobot datasets (real_datasets:, README "Real robots") ----------------------------
+# ---- Real robots: LeRobot datasets (real_datasets:, docs/robots.md) ----------------------------
 from afa.robots.source import RealDatasetError, parse_real_datasets
 
 try:
@@ -400,7 +400,7 @@ def real_reports():
     return out
 
 
-# ---- SO-101 twin (twin:, README "SO-101 twin"; rules in twin.smk) ------------------------------------
+# ---- SO-101 twin (twin:, docs/twin.md; rules in twin.smk) ------------------------------------
 TWIN = config["twin"]
 TWIN_NAME = "so101_twin"
 TWIN_SPLIT_RE = f"{TWIN_NAME}(-test)?"

@@ -1,5 +1,5 @@
 # LeRobot: sim demos exported as LeRobot datasets; real LeRobot datasets imported, trained on and
-# evaluated offline (README "Real robots"). Deployment on the arm is `python -m afa.robots.deploy`.
+# evaluated offline (docs/robots.md). Deployment on the arm is `python -m afa.robots.deploy`.
 
 
 localrules:

@@ -1,4 +1,4 @@
-# The simulated SO-101 twin of the paper's real-world study (Table II in closed loop; README "SO-101 twin"):
+# The simulated SO-101 twin of the paper's real-world study (Table II in closed loop; docs/twin.md):
 #   snakemake --cores 2 twin --configfile config/so101-twin.yaml
 # record (LeRobot's writer) -> import -> features -> training (action normalisation) -> closed-loop
 # rollouts through afa.robots.deploy driving afa.robots.twin -> reports/table_real_world.md

@@ -216,7 +216,7 @@ properties:
       bootstrap_reps: {description: Stratified-bootstrap resamples of the 95% IQM intervals., type: integer, minimum: 100, default: 2000}
   real_datasets:
     description: >-
-      Real-robot LeRobot datasets (format v3.0) to train and evaluate offline on (README "Real robots").
+      Real-robot LeRobot datasets (format v3.0) to train and evaluate offline on (docs/robots.md).
       Each is imported per split as results/demos/{name}.h5 (train), {name}-test.h5 and {name}-ood.h5;
       the target `real` builds their offline tables and figures. Checked against meta/ before any job.
     type: array
@@ -251,7 +251,7 @@ properties:
       attention_frames: {description: Frames per held-out split in fig_attention_real.pdf., type: integer, minimum: 1, default: 4}
   baselines:
     description: >-
-      LeRobot's own policies as baselines (README "LeRobot baselines"): trained by lerobot-train on the exported
+      LeRobot's own policies as baselines (docs/paper-protocol.md, "LeRobot baselines"): trained by lerobot-train on the exported
       dataset of each task (results/lerobot/{task}) per configured seed, evaluated on the poolings' scenes, and
       reported as rows beside them. Empty `policies` runs none.
     type: object
@@ -267,7 +267,7 @@ properties:
       diffusion: {description: "Diffusion Policy's config keys passed as --policy.<key>=<value> (e.g. horizon, n_action_steps, num_inference_steps).", type: object, default: {}}
   twin:
     description: >-
-      The simulated SO-101 twin of the paper's real-world study (README "SO-101 twin"; target `twin`): expert
+      The simulated SO-101 twin of the paper's real-world study (docs/twin.md; target `twin`): expert
       demonstrations recorded through LeRobot's writer, trained on through the real branch, evaluated in closed
       loop through afa.robots.deploy.
     type: object
@@ -284,7 +284,7 @@ properties:
       max_steps: {description: Control steps per rollout at 10 fps (the expert needs ~40)., type: integer, minimum: 1, default: 60}
       demo_max_steps: {description: Control steps an expert episode may take before it is discarded., type: integer, minimum: 10, default: 80}
       noise_deg: {description: "While recording, the arm executes the expert's targets plus Gaussian noise of this standard deviation (degrees, the five arm joints); the labels stay the clean targets, so the demonstrations show recoveries (DART). 0: none. Failed episodes are discarded and more layouts tried.", type: number, minimum: 0, default: 0}
-      video: {description: "How the dataset stores both cameras: true, AV1 videos as lerobot-record does by default; false, lossless PNG frames (lerobot-record --dataset.video=false), so that the policies train on the frames the twin renders when deployed (README \"SO-101 twin\": the codec moves frozen features of clean renders further than a change of layout does).", type: boolean, default: true}
+      video: {description: "How the dataset stores both cameras: true, AV1 videos as lerobot-record does by default; false, lossless PNG frames (lerobot-record --dataset.video=false), so that the policies train on the frames the twin renders when deployed (docs/twin.md: the codec moves frozen features of clean renders further than a change of layout does).", type: boolean, default: true}
       actions: {description: "What the policies predict: the joint targets (absolute, normalised per joint to [-1, 1]) or each target's offset from the present joint state (relative; deployment adds the state back and clamps to the targets' range).", type: string, enum: [absolute, relative], default: absolute}
       attention_frames: {description: "Frames of the expert's trajectory in one evaluation scene per domain (rollout 0 at the first seed) on which reports/fig_attention_twin.pdf draws each policy's attention.", type: integer, minimum: 1, default: 4}
       diagnostics_layouts: {description: "Training layouts on which reports/twin_diagnostics.md (target twin_diagnostics) re-runs each pooling's seed-0 policy in closed loop, and the privileged and proprioception-only policies.", type: integer, minimum: 1, default: 10}
