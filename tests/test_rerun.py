@@ -178,7 +178,7 @@ def test_settings_that_change_no_output_rerun_nothing(repo):
 
 
 def test_rerun_one_pvr_leaves_the_other_pvrs_alone(repo):
-    """README "Rerun one PVR": everything of one PVR, then the reports over all PVRs."""
+    """README "Usage" (rerun everything of one PVR): everything of one PVR, then the reports over all PVRs."""
     # the README's command, with the shell's expansion of its globs written out
     forced = [
         "results/features/efficientnet_lite0/button-press-wall-v3.h5",
@@ -211,7 +211,7 @@ def test_the_default_profile_loads(repo):
 
 
 def test_after_kill_9_unlock_then_the_same_command_finishes(repo):
-    """README "Reproducibility and faults": a killed run leaves a lock; --unlock once, then the same command."""
+    """docs/faults.md "After a kill": a killed run leaves a lock; --unlock once, then the same command."""
     import signal
     import time
 
