@@ -12,7 +12,6 @@ atomically (a killed job leaves no file a rerun would trust).
 
 from __future__ import annotations
 
-import csv
 import json
 import logging
 import math
@@ -29,9 +28,9 @@ import torch
 import afa
 from afa.core.config import TrainConfig
 from afa.core.utils import resolve_device, stable_hash
-from afa.io import atomic_path
 from afa.io import demos as demos_file
 from afa.io import features as features_file
+from afa.policy.curve import write_curve
 from afa.policy.model import ACTION_NORMS, Policy, save_policy
 from afa.policy.normalise import feature_stats
 from afa.policy.pooling import Pooling, create_pooling
@@ -289,36 +288,6 @@ def fit(data: TrainData, pooling: str, seeds: Sequence[int], cfg: TrainConfig, p
 
 
 # -- outputs --------------------------------------------------------------------------------------------
-_CURVE_COLUMNS = ("step", "lr", "train_loss", "val_loss")
-
-
-def _write_curve(out_dir: Path, curve: list[dict[str, float]], title: str) -> None:
-    with atomic_path(out_dir / "train_curve.csv") as tmp:
-        with open(tmp, "w", newline="") as fh:
-            w = csv.DictWriter(fh, fieldnames=_CURVE_COLUMNS)
-            w.writeheader()
-            w.writerows(curve)
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    fig, ax = plt.subplots(figsize=(4.5, 3), dpi=100)
-    steps = [r["step"] for r in curve]
-    ax.plot(steps, [r["train_loss"] for r in curve], label="train")
-    if any(math.isfinite(r["val_loss"]) for r in curve):
-        ax.plot(steps, [r["val_loss"] for r in curve], label="validation")
-    ax.set_yscale("log")
-    ax.set_xlabel("step")
-    ax.set_ylabel("action MSE")
-    ax.set_title(title, fontsize=8)
-    ax.legend(fontsize=8)
-    fig.tight_layout()
-    with atomic_path(out_dir / "train_curve.png") as tmp:
-        fig.savefig(tmp, metadata={"Software": None})
-    plt.close(fig)
-
-
 def _probe(features_path: str | os.PathLike, pooling: str, pooling_params: dict[str, Any]) -> Pooling:
     """Fail before reading gigabytes if the pooling cannot apply to this PVR's tokens (from the header)."""
     header = features_file.read_header(features_path)
@@ -407,7 +376,7 @@ def train_policies(
     for res, out in zip(results, out_dirs):
         out = Path(out)
         config = _checkpoint_config(res, data, val, cfg, pvr, task, action_norm)
-        _write_curve(out, res.curve, f"{pvr} / {pooling} / {task} / seed {res.seed}")
+        write_curve(out, res.curve, f"{pvr} / {pooling} / {task} / seed {res.seed}")
         save_policy(out / "policy.pt", res.policy, config)  # last: its presence means the job finished
         configs.append({**config, **res.policy.model_config()})
     log.info("pooling %s: seconds per phase: %s", pooling, json.dumps({"load": round(t1 - t0, 2), "fit": round(t2 - t1, 2),
