@@ -21,6 +21,9 @@ from __future__ import annotations
 
 import argparse
 import time
+from pathlib import Path
+
+import yaml
 
 from afa.core.numerics import apply_numeric_mode
 
@@ -33,20 +36,14 @@ from afa.core.utils import set_threads  # noqa: E402
 
 set_threads(1)
 
+from bench_train import in_memory  # noqa: E402  (bench/ is the script's folder)
+
 from afa.policy.seeds import make_strategy  # noqa: E402
 from afa.policy.train import TrainConfig, TrainData, _init_policies, _Inputs  # noqa: E402
 
 SIZES = {"EfficientNet-Lite0": (1280, (7, 7)), "ViT-Ti/16": (192, (14, 14))}  # the default run's token maps
-PARAMS = {"global": {}, "ss": {"keypoints": 32, "temperature": 1.0, "learnable_temperature": False},
-          "tl": {"num_tokens": 8, "conv_layers": 4, "out_dim": None}, "afa": {"head_dim": 64}}  # fmt: skip
-
-
-def data_of(c: int, grid: tuple[int, int], frames: int) -> TrainData:
-    g = torch.Generator().manual_seed(0)
-    return TrainData(global_feat=torch.randn(frames, c, generator=g),
-                     tokens=torch.randn(frames, grid[0] * grid[1], c, generator=g).half(),
-                     proprio=torch.randn(frames, 4, generator=g), actions=torch.randn(frames, 4, generator=g).tanh(),
-                     episode=np.arange(frames) // 100, grid=grid, num_tokens=grid[0] * grid[1])  # fmt: skip
+PARAMS = yaml.safe_load((Path(__file__).resolve().parents[1] / "config.yaml").read_text())["pooling_params"]
+PARAMS["global"] = {}
 
 
 def matmul_rate(n: int = 1024, reps: int = 5) -> float:
@@ -93,7 +90,7 @@ def measure(data: TrainData, pooling: str, cfg: TrainConfig, idx: torch.Tensor, 
         ref(0)
     flops = fc.get_total_flops()
     with profile(activities=[ProfilerActivity.CPU]) as prof:
-        for s in range(5):
+        for s in range(min(5, steps + 1)):
             ref(s)
     ops = sorted(prof.key_averages(), key=lambda e: -e.self_cpu_time_total)
     total = sum(e.self_cpu_time_total for e in ops)
@@ -117,7 +114,7 @@ def main() -> None:
     print("|---|---|---|---|---|---|---|---|---|---|")
     cfg = TrainConfig(steps=args.steps, batch_size=128, hidden=[256, 256, 256], warmup_steps=0, eval_every=10**9)
     for c, grid in SIZES.values():
-        data = data_of(c, grid, args.frames)
+        data = in_memory(c, grid, args.frames)
         idx = torch.randint(args.frames, (args.steps + 1, 128), generator=torch.Generator().manual_seed(1))
         for pooling in args.poolings.split(","):
             print(measure(data, pooling, cfg, idx, args.steps, rate), flush=True)
