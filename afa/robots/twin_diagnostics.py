@@ -214,16 +214,14 @@ def _rung_errors(rows: _Rows, policies: dict[str, Sequence[Any]], feats: Any, tf
 
 
 def _rung_closed_loop(rows: _Rows, policies: dict[str, Sequence[Any]], kept: list[int], train_eps: list[int],
-                      eval_csvs: Sequence[Any], max_steps: int, n_train_layouts: int, weights_dir: str, height: int,
+                      ev: Any, max_steps: int, n_train_layouts: int, weights_dir: str, height: int,
                       width: int) -> None:
-    """Rung 2: seed 0's policies on their own training layouts through the deploy path; the held-out rollouts."""
-    import pandas as pd
-
+    """Rung 2: seed 0's policies on their own training layouts through the deploy path; the held-out rollouts
+    (``ev``: the table's in-domain rollout rows)."""
     from afa.robots.deploy import PolicyRunner, run_loop
     from afa.robots.twin import make_twin
     from afa.sim.so101 import DEMO_SEED
 
-    ev = pd.concat([pd.read_csv(p) for p in eval_csvs])
     for pooling, paths in policies.items():
         runner = PolicyRunner.load(str(paths[0]), weights_dir=weights_dir)
         scores = []
@@ -277,6 +275,8 @@ def run_ladder(dataset_root: str | os.PathLike, demos_path: str | os.PathLike, t
     ``policies``: pooling -> the policy checkpoints of every seed (seed order); the first is seed 0's.
     ``eval_csvs``: the in-domain rollouts of ``twin_eval`` (the held-out closed loop).
     """
+    import pandas as pd
+
     from afa.io import demos as demos_file
     from afa.io import features as features_file
     from afa.sim.so101 import TwinSim, sample_layout
@@ -294,16 +294,16 @@ def run_ladder(dataset_root: str | os.PathLike, demos_path: str | os.PathLike, t
     gap = _check_replay(rep, demos, "training demonstrations")
     rep_test = replay_expert(test_layouts, demo_max_steps, sim)
     _check_replay(rep_test, test, "held-out demonstrations")
-    evals = [r for p in eval_csvs for r in csv.DictReader(open(p))]
-    heldout = [sample_layout("id", s, r) for s in sorted({int(x["seed"]) for x in evals})
-               for r in range(max(int(x["rollout"]) for x in evals) + 1)]  # fmt: skip
+    ev = pd.concat([pd.read_csv(p) for p in eval_csvs])  # read once: the held-out layouts here, rung 2's success
+    heldout = [sample_layout("id", int(s), r) for s in sorted(set(ev["seed"]))
+               for r in range(int(ev["rollout"].max()) + 1)]  # fmt: skip
     state_curves = _rung_state(rows, rep, rep_test, train_layouts, heldout, train_cfg, max_steps, n_train_layouts, sim)
     curves = _rung_curves(rows, policies)
     feats = features_file.load_features(features_path, tokens=True, attention=False)
     tfeats = features_file.load_features(test_features_path, tokens=True, attention=False)
     step_err, pooled = _rung_errors(rows, policies, feats, tfeats, demos, test, lerobot["action_names"])
     kept = json.loads((root / "afa_twin.json").read_text())["layout_rollouts"]
-    _rung_closed_loop(rows, policies, kept, train_eps, eval_csvs, max_steps, n_train_layouts, weights_dir, height,
+    _rung_closed_loop(rows, policies, kept, train_eps, ev, max_steps, n_train_layouts, weights_dir, height,
                       width)  # fmt: skip
     _rung_probe(rows, demos, train_layouts, feats, pooled)
     sim.close()
