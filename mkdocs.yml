@@ -49,11 +49,11 @@ nav:
       - The default run: results/default-run.md
       - The CPU study: results/cpu-study.md
       - The SO-101 twin (Table II): results/twin.md
-      - "Snapshot: docs/default-run": default-run/README.md
-      - "Snapshot: docs/cpu-study": cpu-study/README.md
-      - "Snapshot: docs/twin-run": twin-run/README.md
-      - "The twin's ladder, first rungs": twin-run/ladder/README.md
-      - "Snapshot: docs/kuka-run": kuka-run/README.md
+      - How the default run was made: default-run/README.md
+      - How the CPU study was made: cpu-study/README.md
+      - How the SO-101 twin run was made: twin-run/README.md
+      - "The twin's diagnostic ladder, first rungs": twin-run/ladder/README.md
+      - The KUKA pushing twin's run: kuka-run/README.md
   - Robots:
       - Real robots (your LeRobot dataset): robots.md
       - The SO-101 twin: twin.md
@@ -67,7 +67,7 @@ nav:
       - Benchmarks: benchmarks.md
       - Design notes: design.md
   - API reference:
-      - api/index.md
+      - The packages: api/index.md
       - afa.core: api/core.md
       - afa.io: api/io.md
       - afa.sim: api/sim.md
