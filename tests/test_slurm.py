@@ -4,7 +4,9 @@ the preflight first, its evaluations and metrics grouped, a job killed by SLURM 
 and gives the outputs of the session's local tiny run (tests/conftest.py); a Snakemake process killed while
 its job runs leaves nothing half-made that the next run trusts.
 
-Needs root (apt-get, the daemons) or a machine where tools/slurm-local.sh can already start the cluster.
+Runs only with AFA_TEST_SLURM=1 (it changes the system: as root it installs and starts SLURM's daemons and
+munge and links /etc/slurm/slurm.conf; .ci/run opts in), and needs root (apt-get, the daemons) or a machine
+where tools/slurm-local.sh can already start the cluster.
 """
 
 from __future__ import annotations
@@ -33,8 +35,16 @@ TASK = "button-press-wall-v3"
 # 22 jobs instead of 61; each of its jobs is one of the tiny run's, with the same wildcards and params.
 SMALL = {"pvrs": ["random_vit_t16"], "poolings": ["global", "afa"], "seeds": [0]}
 
+# Opt-in: as root, tools/slurm-local.sh installs Debian's slurmctld, slurmd, slurm-client and munge, starts the
+# daemons and links /etc/slurm/slurm.conf, so the suite does that only when asked (.ci/run asks).
+OPT_IN = "AFA_TEST_SLURM"
 pytestmark = [
     pytest.mark.slurm,
+    pytest.mark.skipif(
+        os.environ.get(OPT_IN) != "1",
+        reason=f"SLURM tests change the system (they install and start slurmctld, slurmd and munge and link "
+        f"/etc/slurm/slurm.conf): opt in with {OPT_IN}=1",
+    ),
     pytest.mark.skipif(
         os.geteuid() != 0 and shutil.which("sbatch") is None,
         reason="SLURM cannot run here: not root (tools/slurm-local.sh installs and starts it as root) "
