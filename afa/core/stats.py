@@ -31,7 +31,7 @@ from afa.core.correlation import (
 )
 
 __all__ = ["sign_flip_pvalue", "iqm", "task_iqm", "mean_score", "stratified_bootstrap_ci", "interval_flag", "paired_bootstrap",
-           "shared_seed_draws", "block_replicates", "FEW_SEEDS",
+           "shared_seed_draws", "block_replicates", "FEW_SEEDS", "MIN_SEEDS",
            "correlation", "permutation_test", "critical_value", "as_score_matrix", "EXACT_MAX_N", "MIN_CI_POINTS",
            "CORRELATION_METHODS", "CORRELATION_CI_METHOD"]
 
@@ -139,8 +139,10 @@ def stratified_bootstrap_ci(
     return float(lo), float(hi)
 
 
-#: An interval from this many seeds per task or fewer is flagged (:func:`interval_flag`).
-FEW_SEEDS = 3
+#: The fewest seeds per task an interval (and a difference read from one) needs: ``docs/statistics.md``.
+MIN_SEEDS = 5
+#: An interval from this many seeds per task or fewer is flagged (:func:`interval_flag`): MIN_SEEDS - 1.
+FEW_SEEDS = MIN_SEEDS - 1
 
 
 def interval_flag(n_runs: int, lo: float, hi: float) -> str:
@@ -149,8 +151,8 @@ def interval_flag(n_runs: int, lo: float, hi: float) -> str:
     The one flagging rule of the project: every interval a table, figure or text prints goes through it
     (``afa.report.common.ci_cell`` does for the tables). ``degenerate``: every resample gave the same value
     (``lo == hi``: all runs of every task agree, or one run); ``few seeds``: with ``n_runs <=``
-    :data:`FEW_SEEDS` the percentile interval takes only a handful of values and understates the spread
-    (3 runs give 10 distinct resamples per task).
+    :data:`FEW_SEEDS` (below :data:`MIN_SEEDS`) the percentile interval takes only a handful of values and
+    understates the spread (3 runs give 10 distinct resamples per task, 4 give 35).
     """
     flags = []
     if np.isfinite(lo) and np.isfinite(hi) and hi - lo <= 1e-12:

@@ -6,6 +6,8 @@ from collections.abc import Sequence
 
 import numpy as np
 
+from afa.core.stats import FEW_SEEDS
+
 __all__ = ["AGG_DOMAINS", "ALL_OOD", "DOMAIN_LABELS", "INTERVALS_NOTE", "FLAG_MARK", "FLAG_NOTE", "NO_CI", "agg_domains",
            "pooling_label", "pooling_order", "pvr_label", "fmt_pct", "ci_cell", "md_table"]  # fmt: skip
 
@@ -33,8 +35,8 @@ INTERVALS_NOTE = (
 )
 #: Marks an interval that must not be read as certainty (``afa.core.stats.interval_flag``).
 FLAG_MARK = "\u2020"
-FLAG_NOTE = (f"{FLAG_MARK}: the interval is degenerate (every resample gave the same value) or rests on <= 3 "
-             "seeds per task (too few for a bootstrap interval); it shows how few runs there are, not that the "
+FLAG_NOTE = (f"{FLAG_MARK}: the interval is degenerate (every resample gave the same value) or rests on <= "
+             f"{FEW_SEEDS} seeds per task (too few for a bootstrap interval); it shows how few runs there are, not that the "
              "value is certain, and does not show a difference.")  # fmt: skip
 
 
@@ -93,7 +95,7 @@ NO_CI = "(no CI)"
 
 def ci_cell(v: float, lo: float, hi: float, n_runs: int, pct: bool = True) -> str:
     """``v [lo, hi]`` in percent (or 2 decimals), with :data:`FLAG_MARK` where the one flagging rule
-    (``afa.core.stats.interval_flag``: <= 3 seeds per task, or a degenerate interval) flags it.
+    (``afa.core.stats.interval_flag``: <= ``FEW_SEEDS`` seeds per task, or a degenerate interval) flags it.
 
     ``n_runs`` (seeds per task) is required, so that no table prints an interval without that rule. A
     value without an interval (``lo``/``hi`` NaN) is ``v (no CI)``.

@@ -7,6 +7,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
+from afa.core.stats import FEW_SEEDS
 from afa.io import atomic_path, display_label, parse_bool
 from afa.report.common import ALL_OOD, DOMAIN_LABELS, FLAG_MARK, pooling_label, pooling_order
 from afa.report.tables import TABLE_COLUMNS
@@ -113,7 +114,7 @@ def _legend_and_note(fig, table, domains: list[str]) -> None:
     n_runs = int(table["n_runs"].max())
     n_tasks = int(table["n_tasks"].max())
     fig.legend(handles=handles, loc="upper center", ncol=len(handles), frameon=False, bbox_to_anchor=(0.5, 1.0))
-    flagged = f"; {FLAG_MARK}: interval degenerate or from <= 3 seeds" if (table["flag"] != "").any() else ""
+    flagged = f"; {FLAG_MARK}: interval degenerate or from <= {FEW_SEEDS} seeds" if (table["flag"] != "").any() else ""
     fig.text(0.5, 0.005,
              f"IQM per task over {n_runs} seeds, averaged across {n_tasks} task{'s' if n_tasks != 1 else ''}; "
              "whiskers: 95% CI over training seeds (stratified bootstrap). OOD: randomised lighting and table "

@@ -6,7 +6,7 @@ runs form a (seeds x tasks) matrix. The headline of every success table is the p
 success rate per task (the 25%-trimmed mean over its seeds), averaged across tasks
 (``afa.core.stats.task_iqm``), with a 95% stratified bootstrap interval (seeds resampled within each task).
 Beside it, labelled, rliable's pooled IQM over the seeds x tasks entries and the plain mean. An interval
-from <= 3 seeds, or one whose resamples all agree, carries a flag (``afa.core.stats.interval_flag``).
+from <= 4 seeds (``FEW_SEEDS``), or one whose resamples all agree, carries a flag (``afa.core.stats.interval_flag``).
 Domains: ``id``, ``ood`` (the paper's OOD: lighting and texture rollouts together), each evaluated family
 (``lighting``, ``texture``, ``distractors``, ``camera``, ``combined``) and ``all_ood`` (every non-``id``
 family evaluated, pooled; written only when it differs from ``ood``).

@@ -373,3 +373,15 @@ def test_sign_flip_pvalue_equals_brute_force_enumeration():
     assert sign_flip_pvalue(np.zeros(5)) == 1.0
     with pytest.raises(ValueError, match="multiples"):
         sign_flip_pvalue([0.3])
+
+
+def test_one_seed_threshold_for_flags_and_the_statistics_page():
+    # issue 42: the small-n flag and docs/statistics.md agree: a difference needs MIN_SEEDS = 5 seeds per task,
+    # so every interval from 1-4 seeds is flagged and one from 5 is not.
+    assert stats.MIN_SEEDS == 5 and stats.FEW_SEEDS == stats.MIN_SEEDS - 1
+    assert all("too few" in stats.interval_flag(n, 0.2, 0.4) for n in range(1, stats.MIN_SEEDS))
+    assert stats.interval_flag(stats.MIN_SEEDS, 0.2, 0.4) == ""
+    from pathlib import Path
+
+    page = (Path(__file__).resolve().parents[2] / "docs" / "statistics.md").read_text()
+    assert f"<= {stats.FEW_SEEDS} seeds per task" in page and f"`MIN_SEEDS` = {stats.MIN_SEEDS}" in page
