@@ -1,6 +1,7 @@
-# Default run: small, offline, finishes on a laptop CPU (2 cores).
-# Uses only weights that install offline (EfficientNet-Lite0, shipped in a PyPI package) and a
-# random-weight ViT control ("random init" in every output). The paper's grid is config/paper.yaml.
+# Default run: small, offline, finishes on a laptop CPU (2 cores); its time per stage: see bench/README.md.
+# One real PVR that installs offline (EfficientNet-Lite0, shipped in a PyPI package), the four poolings, 2 seeds
+# and five evaluation domains. The random-init ViT-Ti control is not in it (a random ViT's CLS attention says
+# nothing about the paper's Fig. 1); it stays in config/cpu-study.yaml. The paper's grid is config/paper.yaml.
 tasks: [button-press-wall-v3]
 camera: corner
 image_size: 224
@@ -12,7 +13,7 @@ demos:
   max_steps: 175
   max_tries_factor: 3
   n_val_episodes: 1   # one extra episode on its own layout: the validation loss
-pvrs: [efficientnet_lite0, random_vit_t16]
+pvrs: [efficientnet_lite0]
 poolings: [global, ss, tl, afa]
 pooling_params:
   ss: {keypoints: 32, temperature: 1.0, learnable_temperature: false}
@@ -39,12 +40,9 @@ train:
   action_std: 0.1
   multi_seed: true
 evaluate:
-  # The paper's domains (id, lighting, texture) plus distractors and camera, 2 rollouts per domain and seed
-  # (3 before the new domains). Measured: the whole run took 16 min 8 s on the 2-core machine (README,
-  # "Results"), evaluation 783 of its 1,755 job-seconds. Per env-step (EfficientNet-Lite0 + AFA, 1 torch
-  # thread, with reset and scene, ms): id 66, lighting 99, texture 85, distractors 93, camera 75, combined
-  # 141. `combined` (lighting + texture + distractors together, the dearest domain) would add ~34% to the
-  # evaluation (~2.2 min: ~18.3 min in all), too close to the 20-minute budget; add it to the list to run it.
+  # The paper's domains (id, lighting, texture) plus distractors and camera, 2 rollouts per domain and seed.
+  # `combined` (lighting + texture + distractors together) is the dearest domain per env-step; add it to the
+  # list to run it (the cost of each stage: bench/README.md).
   domains: [id, lighting, texture, distractors, camera]
   n_rollouts: 2
   max_steps: 120

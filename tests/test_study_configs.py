@@ -21,6 +21,13 @@ def test_default_run_evaluates_the_new_families():
     assert cfg["evaluate"]["n_rollouts"] >= 2  # pooled with the seeds, at least 4 rollouts a cell
 
 
+def test_default_run_spends_its_minutes_on_the_real_pvr():
+    """Issue 41: the default run has no random-init control (it stays in the CPU study), all four poolings."""
+    cfg = load_config(ROOT / "config.yaml", SCHEMA)
+    assert cfg["pvrs"] == ["efficientnet_lite0"] and cfg["poolings"] == ["global", "ss", "tl", "afa"]
+    assert "random_vit_t16" in yaml.safe_load(STUDY.read_text())["pvrs"]
+
+
 def test_tiny_config_stays_tiny():
     cfg = load_config(ROOT / "tests" / "config" / "tiny.yaml", SCHEMA)
     assert cfg["evaluate"]["max_steps"] <= 10 and cfg["evaluate"]["n_rollouts"] == 1
