@@ -7,8 +7,11 @@ site_dir: site
 strict: true
 
 # Lists and code fences right after a paragraph line render as on GitHub (tools/mkdocs_hooks.py).
+# The snapshots' PDF figures are rendered to PNG at build time and shown where a page has a figures marker
+# (tools/mkdocs_figures.py; pdftoppm from poppler-utils).
 hooks:
   - tools/mkdocs_hooks.py
+  - tools/mkdocs_figures.py
 
 theme:
   name: material
@@ -49,6 +52,7 @@ nav:
       - The default run: results/default-run.md
       - The CPU study: results/cpu-study.md
       - The SO-101 twin (Table II): results/twin.md
+      - Figures of every snapshot: gallery.md
       - How the default run was made: default-run/README.md
       - How the CPU study was made: cpu-study/README.md
       - How the SO-101 twin run was made: twin-run/README.md
