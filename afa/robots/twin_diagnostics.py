@@ -15,10 +15,14 @@ Each rung is a cheap measurement that splits those hypotheses, written as one ro
 4. **probe**: the box's (x, y) in mm and yaw (relative to its bearing, degrees) regressed from each input the
    policy sees (the PVR's global feature, AFA's pooled output, the flattened tokens) on the frames before the
    grasp, ridge cross-validated by demonstration (:mod:`afa.core.probe`), beside a colour-centroid baseline
-   (the blue pixels' centroid) and the error of predicting the mean.
+   (the blue pixels' centroid) and the error of predicting the mean; each error also split into the frames where the
+   top camera sees at least half of the box (its simulator mask against the episode's first frame) and the rest.
 5. **sensitivity to the image**: how much a policy's actions change when its image input is swapped for that
    of another demonstration at the same step, relative to how much the expert's actions differ between the
    two: near 0 the policy ignores the image (copycat on proprioception), near 1 it follows it as the expert does.
+0. **grasp tolerance** (``afa.sim.so101.expert.aim_tolerance``): the expert itself aiming off the box by ``TOLERANCE_MM`` in a random
+   direction and turned by ``TOLERANCE_DEG`` either way until the grasp, on held-out layouts: how far off a
+   policy may be and still place the box, a bound on every other rung.
 
 The demonstrations' layouts come from the recording (``afa_twin.json``: ``layout_rollouts``); the replay of
 the expert on them is checked against the recorded joints and actions before anything is trained on it.
@@ -237,12 +241,28 @@ def _rung_closed_loop(rows: _Rows, policies: dict[str, Sequence[Any]], kept: lis
                  100 * float((mine["score"] == 1.0).mean()), len(mine), "the table's in-domain rollouts")
 
 
-def _rung_probe(rows: _Rows, demos: dict, train_layouts: list, feats: Any, pooled: dict[str, np.ndarray]) -> None:
-    """Rung 4: the box's (x, y) and yaw from each input, on the frames before the grasp."""
+def _box_visible(root: Path, lerobot_eps: Sequence[int], episode: np.ndarray, step: np.ndarray) -> np.ndarray:
+    """Per frame, does the top camera see at least half of the box's pixels of its episode's first frame?
+    (``afa_masks.h5``'s fine masks, label 2 = box, keyed by LeRobot episode and frame.)"""
+    import h5py
+
+    with h5py.File(root / "afa_masks.h5", "r") as f:
+        ep_idx, fr_idx = f["episode_index"][...], f["frame_index"][...]
+        box = np.array([(f["masks_fine"][i] == 2).sum() for i in range(len(ep_idx))])
+    where = {(int(e), int(t)): i for i, (e, t) in enumerate(zip(ep_idx, fr_idx, strict=True))}
+    eps = np.asarray(lerobot_eps)[episode]
+    return np.array([box[where[(e, t)]] >= 0.5 * max(box[where[(e, 0)]], 1) for e, t in zip(eps, step, strict=True)])
+
+
+def _rung_probe(rows: _Rows, demos: dict, train_layouts: list, feats: Any, pooled: dict[str, np.ndarray],
+                visible: np.ndarray | None = None) -> None:
+    """Rung 4: the box's (x, y) and yaw from each input, on the frames before the grasp; with ``visible`` (a bool
+    per frame) each error also over the frames where the box shows and where it does not."""
     from afa.core.probe import ridge_probe
 
     pre = _pre_grasp(demos["actions"], demos["episode"])
     ep = demos["episode"][pre]
+    vis = visible[pre] if visible is not None else None
     lay = [train_layouts[e] for e in ep]
     target = np.array([[*(1000 * x.box_xy), np.rad2deg(x.box_yaw - x.box_angle)] for x in lay])
     inputs = {"PVR global feature": feats.global_feat[pre],
@@ -259,8 +279,11 @@ def _rung_probe(rows: _Rows, demos: dict, train_layouts: list, feats: Any, poole
         return
     for name, X in inputs.items():
         pred, lams = ridge_probe(X.astype(np.float32), target, ep, k=min(5, n_groups))
-        pos = np.sqrt(((pred[:, :2] - target[:, :2]) ** 2).sum(1)).mean()
-        rows.add("4 probe", name, "box position error (mm)", pos, n, f"pre-grasp frames; ridge lambda {lams}")
+        pos = np.sqrt(((pred[:, :2] - target[:, :2]) ** 2).sum(1))
+        rows.add("4 probe", name, "box position error (mm)", pos.mean(), n, f"pre-grasp frames; ridge lambda {lams}")
+        for label, sel in (() if vis is None else (("box visible", vis), ("box hidden", ~vis))):
+            rows.add("4 probe", name, f"box position error (mm), {label}", pos[sel].mean() if sel.any() else np.nan,
+                     int(sel.sum()), "the top camera sees >= half of the box" if label == "box visible" else "")
         rows.add("4 probe", name, "box yaw error (deg)", np.abs(pred[:, 2] - target[:, 2]).mean(), n)
 
 
@@ -269,8 +292,10 @@ def run_ladder(dataset_root: str | os.PathLike, demos_path: str | os.PathLike, t
                policies: dict[str, Sequence[str | os.PathLike]], eval_csvs: Sequence[str | os.PathLike],
                out_md: str | os.PathLike, out_csv: str | os.PathLike, out_png: str | os.PathLike, train_cfg: Any,
                max_steps: int, demo_max_steps: int, n_train_layouts: int = 10, weights_dir: str = "resources/weights",
-               height: int = 224, width: int = 224) -> list[dict[str, Any]]:
+               height: int = 224, width: int = 224, n_tolerance: int = 40) -> list[dict[str, Any]]:
     """Measure every rung (module docstring) and write the report, its CSV and its figure (each atomically).
+
+    ``n_tolerance``: layouts per cell of the grasp tolerance rung (0 skips it).
 
     ``policies``: pooling -> the policy checkpoints of every seed (seed order); the first is seed 0's.
     ``eval_csvs``: the in-domain rollouts of ``twin_eval`` (the held-out closed loop).
@@ -280,6 +305,7 @@ def run_ladder(dataset_root: str | os.PathLike, demos_path: str | os.PathLike, t
     from afa.io import demos as demos_file
     from afa.io import features as features_file
     from afa.sim.so101 import TwinSim, sample_layout
+    from afa.sim.so101.expert import aim_tolerance
 
     t0 = time.perf_counter()
     root, rows = Path(dataset_root), _Rows()
@@ -305,7 +331,11 @@ def run_ladder(dataset_root: str | os.PathLike, demos_path: str | os.PathLike, t
     kept = json.loads((root / "afa_twin.json").read_text())["layout_rollouts"]
     _rung_closed_loop(rows, policies, kept, train_eps, ev, max_steps, n_train_layouts, weights_dir, height,
                       width)  # fmt: skip
-    _rung_probe(rows, demos, train_layouts, feats, pooled)
+    _rung_probe(rows, demos, train_layouts, feats, pooled, _box_visible(root, train_eps, demos["episode"], demos["step"])
+                if (root / "afa_masks.h5").is_file() else None)  # fmt: skip
+    for c in aim_tolerance(n_tolerance, max_steps=demo_max_steps, sim=sim) if n_tolerance else []:
+        rows.add("0 grasp tolerance", f"expert {c['mm']:g} mm, {c['deg']:g} deg off", "placed (%)",
+                 100 * c["placed"] / c["n"], c["n"], f"lifted {c['lifted']}; held-out layouts of seed 0")
     sim.close()
     _write(rows, out_csv, out_md, gap, time.perf_counter() - t0)
     _figure(curves, state_curves, step_err, out_png)

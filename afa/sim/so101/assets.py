@@ -17,14 +17,16 @@ from pathlib import Path
 
 import numpy as np
 
-__all__ = ["JOINTS", "ARM_JOINTS", "CLUSTER_CELL", "assets_dir", "read_stl", "decimate", "write_stl",
-           "visual_dir", "write_visual_meshes", "arm_spec"]
+__all__ = ["JOINTS", "ARM_JOINTS", "CLUSTER_CELL", "SLAB_WIDTH", "assets_dir", "read_stl", "decimate", "write_stl",
+           "visual_dir", "write_visual_meshes", "arm_spec", "slab_hulls"]
 
 #: The follower's motors in LeRobot's order (``so101_follower``: ``{joint}.pos`` features).
 JOINTS: tuple[str, ...] = ("shoulder_pan", "shoulder_lift", "elbow_flex", "wrist_flex", "wrist_roll", "gripper")
 ARM_JOINTS: tuple[str, ...] = JOINTS[:5]
 #: Edge of the vertex-clustering cells of the visual meshes (m): 322,564 faces become ~15,000.
 CLUSTER_CELL = 0.003
+#: Thickness of the slabs (m) a jaw's collision mesh is cut into along its length (``slab_hulls``).
+SLAB_WIDTH = 0.004
 
 
 def assets_dir() -> Path:
@@ -85,6 +87,39 @@ def decimate(verts: np.ndarray, faces: np.ndarray, cell: float = CLUSTER_CELL) -
     f = f[np.sort(first)]
     used, f = np.unique(f, return_inverse=True)
     return merged[used], f.reshape(-1, 3).astype(np.int64)
+
+
+def slab_hulls(verts: np.ndarray, faces: np.ndarray, axis: np.ndarray, width: float = SLAB_WIDTH,
+               min_thickness: float = 2e-4) -> list[np.ndarray]:
+    """Point sets (K, 3) of a closed mesh cut into slabs ``width`` thick across ``axis``; each set's convex hull
+    is the hull of the part of the solid inside its slab (the vertices in the slab plus the points where edges
+    cross its two planes: the cut faces' outlines).
+
+    MuJoCo collides a mesh by its convex hull; a jaw whose hull is one piece spans the concave corner between
+    jaw and wrist. Slabs across the jaw's length keep each piece's hull within millimetres of the visual
+    surface (a convex decomposition by slicing). Pieces thinner than ``min_thickness`` in any direction are
+    dropped (their hull would be degenerate).
+    """
+    if not width > 0:
+        raise ValueError(f"width must be > 0 m, got {width}")
+    v = np.asarray(verts, np.float64)
+    axis = np.asarray(axis, np.float64) / np.linalg.norm(axis)
+    t = v @ axis
+    e = np.unique(np.sort(np.asarray(faces)[:, [0, 1, 1, 2, 2, 0]].reshape(-1, 2), axis=1), axis=0)
+    t0, t1 = t[e[:, 0]], t[e[:, 1]]
+    planes = np.arange(t.min(), t.max() + width, width)
+    cuts = []
+    for c in planes:  # the points where edges cross the plane t = c
+        x = (t0 - c) * (t1 - c) < 0
+        f = ((c - t0[x]) / (t1[x] - t0[x]))[:, None]
+        cuts.append(v[e[x, 0]] + f * (v[e[x, 1]] - v[e[x, 0]]))
+    out = []
+    for k in range(len(planes) - 1):
+        inside = v[(t >= planes[k]) & (t <= planes[k + 1])]
+        pts = np.unique(np.concatenate([inside, cuts[k], cuts[k + 1]]), axis=0)
+        if len(pts) >= 4 and np.linalg.svd(pts - pts.mean(0), compute_uv=False)[-1] / np.sqrt(len(pts)) > min_thickness:
+            out.append(pts)
+    return out
 
 
 def visual_dir() -> Path:

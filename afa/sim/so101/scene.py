@@ -32,6 +32,14 @@ from afa.sim.so101.layout import (
 __all__ = ["CAMERAS", "CAN_SEGMENTS", "HIDDEN_Z", "build_model", "apply_layout", "geom_groups"]
 
 CAMERAS: tuple[str, ...] = ("top", "wrist")
+#: The jaws' collision meshes, cut into slabs across their length (``afa.sim.so101.assets.slab_hulls``).
+JAW_MESHES: tuple[str, ...] = ("wrist_roll_follower_so101_v1", "moving_jaw_so101_v1")
+#: Pad-box contacts (docs/twin.md "Contact"): rubber-like sliding friction 1.0; torsional friction 4 mm (a
+#: pad's face ~16 x 14 mm pressed evenly resists a twist with a lever of 2/3 of its equivalent radius of 8.6 mm,
+#: ~5.7 mm; 4 mm allows for uneven pressure); rolling 0.1 mm; condim 4 (normal, 2 sliding, torsional);
+#: time constant 4 ms (twice the 2 ms step, the stiffest MuJoCo integrates stably) and critical damping.
+PAD_FRICTION = (1.0, 1.0, 0.004, 0.0001, 0.0001)
+PAD_SOLREF = (0.004, 1.0)
 CAN_SEGMENTS = 16
 HIDDEN_Z = -0.5  # items not in the scene stand under the table
 _TABLE_HALF = (0.45, 0.45, 0.02)
@@ -70,6 +78,42 @@ def _add_items(spec: Any, world: Any, mujoco: Any) -> None:
             g.alt.euler = list(part.euler)
             if part.texture:
                 g.material = f"mat_{part.texture}"
+
+
+def _rot(quat: Any) -> np.ndarray:
+    import mujoco
+
+    r = np.zeros(9)
+    mujoco.mju_quat2Mat(r, np.asarray(quat, np.float64))
+    return r.reshape(3, 3)
+
+
+def _split_jaw_hulls(spec: Any) -> None:
+    """Replace each jaw's one convex-hull collision geom by the hulls of slabs across the jaw's length.
+
+    The slabs are cut across the approach axis (the ``gripperframe`` site's x) as the jaws stand at the grasp
+    (the moving jaw turned to ``GRASP_JAW_ANGLE``), in each mesh's own frame.
+    """
+    import mujoco
+
+    from afa.sim.so101.assets import assets_dir, read_stl, slab_hulls
+    from afa.sim.so101.expert import GRASP_JAW_ANGLE
+
+    site = next(x for x in spec.sites if x.name == "gripperframe")
+    approach = _rot(site.quat)[:, 0]  # in the gripper body's frame
+    jaw_body = next(b for b in spec.bodies if b.name == "moving_jaw_so101_v1")
+    c, s = np.cos(GRASP_JAW_ANGLE), np.sin(GRASP_JAW_ANGLE)
+    in_jaw = (_rot(jaw_body.quat) @ np.array([[c, -s, 0], [s, c, 0], [0, 0, 1]])).T @ approach
+    for g in [g for g in spec.geoms if g.group == 3 and g.meshname in JAW_MESHES]:
+        axis = _rot(g.quat).T @ (in_jaw if g.meshname == JAW_MESHES[1] else approach)
+        body, pos, quat, name = g.parent, list(g.pos), list(g.quat), g.meshname
+        v, f = read_stl(assets_dir() / "assets" / f"{name}.stl")
+        g.delete()
+        for k, pts in enumerate(slab_hulls(v, f, axis)):
+            mesh = spec.add_mesh(name=f"{name}_slab{k}", uservert=pts.ravel().tolist())
+            mesh.inertia = mujoco.mjtMeshInertia.mjMESH_INERTIA_CONVEX
+            body.add_geom(name=f"{name}_slab{k}", type=mujoco.mjtGeom.mjGEOM_MESH, meshname=mesh.name, pos=pos,
+                          quat=quat, group=3)
 
 
 def _add_cameras(spec: Any, world: Any) -> None:
@@ -123,6 +167,10 @@ def build_model(decimated: bool = True) -> Any:
     box.add_freejoint(name="box")
     box.add_geom(name="box", type=mujoco.mjtGeom.mjGEOM_BOX, size=[BOX_HALF] * 3, mass=0.03,
                  rgba=[0.1, 0.25, 0.85, 1], friction=[1.0, 0.005, 0.0001])
+    for pad in ("fixed_jaw_pad", "moving_jaw_pad"):
+        spec.add_pair(name=f"{pad}_box", geomname1=pad, geomname2="box", condim=4, friction=list(PAD_FRICTION),
+                      solref=list(PAD_SOLREF))
+    _split_jaw_hulls(spec)
     _add_can(world, mujoco)
     _add_items(spec, world, mujoco)
     _add_cameras(spec, world)
