@@ -35,7 +35,9 @@ not_in_nav: |
 
 nav:
   - Home: index.md
-  - Quick start: quickstart.md
+  - Installation: installation.md
+  - Getting started: quickstart.md
+  - Troubleshooting: troubleshooting.md
   - The study:
       - The study and its DAG: study.md
       - The paper's protocol: paper-protocol.md

@@ -10,6 +10,12 @@ Each generated part lives between two markers in a page, ``<!-- generated: NAME 
 - ``weights`` in docs/parts/pvrs.md: every entry of resources/weights/manifest.yaml (file, where it comes
   from, whether its sha256 is known).
 
+- ``readme-hero``, ``readme-results`` in README.md, ``default-run-summary`` in docs/results/default-run.md and
+  ``cpu-study-paired`` in docs/results/cpu-study.md: the snapshots' numbers, from their CSVs
+  (tools/docs_results.py), so a re-made snapshot updates the pages that quote it.
+- docs/img/fig_results.png, the README's figure: docs/default-run/fig_results.pdf rendered by poppler's
+  pdftoppm (``--check`` compares the pixels with a fresh rendering).
+
 The rule graph picture (docs/img/rulegraph.svg) is made by ``snakemake --rulegraph`` and graphviz's dot:
 ``bash tools/docs_images.sh``.
 """
@@ -19,11 +25,15 @@ from __future__ import annotations
 import argparse
 import json
 import re
+import shutil
+import subprocess
 import sys
+import tempfile
 from collections.abc import Callable
 from pathlib import Path
 
 import yaml
+from docs_results import cpu_study_paired, default_run_summary, hero, readme_results
 
 ROOT = Path(__file__).resolve().parents[1]
 SCHEMA = ROOT / "workflow" / "schemas" / "config.schema.yaml"
@@ -138,7 +148,76 @@ def _load(path: Path) -> dict:
 PARTS: dict[str, tuple[Path, Callable[[], str]]] = {
     "config": (ROOT / "docs" / "configuration.md", lambda: config_part(_load(SCHEMA))),
     "weights": (ROOT / "docs" / "parts" / "pvrs.md", lambda: weights_part(_load(MANIFEST))),
+    "readme-hero": (ROOT / "README.md", hero),
+    "readme-results": (ROOT / "README.md", readme_results),
+    "default-run-summary": (ROOT / "docs" / "results" / "default-run.md", default_run_summary),
+    "cpu-study-paired": (ROOT / "docs" / "results" / "cpu-study.md", cpu_study_paired),
 }
+CONDA_ENV = ROOT / "workflow" / "envs" / "afa.yaml"
+REQUIREMENTS = ROOT / "tools" / "requirements.txt"
+# Pins that serve the developer and the site, not a rule's job: left out of the rules' conda environment.
+NOT_IN_JOBS = ("snakemake", "pytest", "ruff", "snakefmt", "mkdocs")
+
+
+def conda_env(requirements: str) -> str:
+    """workflow/envs/afa.yaml: the rules' software for `snakemake --sdm conda`, every runtime pin of
+    tools/requirements.txt (Python as the installer's: 3.12)."""
+    pins = [line.split("#")[0].strip() for line in requirements.splitlines()]
+    pins = [p for p in pins if p and not p.startswith(NOT_IN_JOBS)]
+    head = (
+        "# Software of every rule, for `snakemake --sdm conda`: made by tools/gen_docs.py from the pins of\n"
+        "# tools/requirements.txt (the reference install, tools/install.sh); do not edit by hand.\n"
+        "# afa itself and sam2 are not in it: install them into the environment as tools/install.sh does\n"
+        "# (docs/installation.md, \"With conda instead\").\n"
+    )
+    body = "channels:\n  - conda-forge\n  - nodefaults\ndependencies:\n  - python=3.12\n  - pip\n  - graphviz\n  - pip:\n"
+    return head + body + "".join(f"      - {json.dumps(p) if ('<' in p or '>' in p) else p}\n" for p in pins)
+
+
+def stale_files(check: bool) -> list[str]:
+    """Whole files made from their sources."""
+    stale = []
+    for path, text in ((CONDA_ENV, conda_env(REQUIREMENTS.read_text())),):
+        if not path.is_file() or path.read_text() != text:
+            stale.append(f"{path.relative_to(ROOT)} (from {REQUIREMENTS.relative_to(ROOT)})")
+            if not check:
+                path.write_text(text)
+    return stale
+
+
+# Pictures made from a snapshot's figure: the PNG and the PDF it is rendered from.
+IMAGES = {ROOT / "docs" / "img" / "fig_results.png": ROOT / "docs" / "default-run" / "fig_results.pdf"}
+
+
+def render_png(pdf: Path, png: Path) -> None:
+    """The PDF's first page as a PNG, its longer side 1600 pixels (pdftoppm, Debian's poppler-utils)."""
+    if shutil.which("pdftoppm") is None:
+        raise SystemExit("pdftoppm is missing: install Debian's poppler-utils (bash tools/install.sh does)")
+    cmd = ["pdftoppm", "-png", "-singlefile", "-f", "1", "-l", "1", "-scale-to", "1600", str(pdf), str(png.with_suffix(""))]
+    subprocess.run(cmd, check=True, capture_output=True, timeout=300)
+
+
+def same_picture(a: Path, b: Path) -> bool:
+    """Two PNGs show the same picture: equal sizes, and pixels within 2 grey levels on average (another
+    poppler version may antialias a little differently)."""
+    import numpy as np
+    from PIL import Image
+
+    x, y = (np.asarray(Image.open(p).convert("RGB"), dtype=np.int16) for p in (a, b))
+    return x.shape == y.shape and float(np.abs(x - y).mean()) < 2.0
+
+
+def stale_images(check: bool) -> list[str]:
+    stale = []
+    for png, pdf in IMAGES.items():
+        with tempfile.TemporaryDirectory() as tmp:
+            fresh = Path(tmp) / png.name
+            render_png(pdf, fresh)
+            if not png.is_file() or not same_picture(png, fresh):
+                stale.append(f"{png.relative_to(ROOT)} (rendered from {pdf.relative_to(ROOT)})")
+                if not check:
+                    shutil.copyfile(fresh, png)
+    return stale
 
 
 def render(page: str, name: str, body: str) -> str:
@@ -163,6 +242,7 @@ def main(argv: list[str] | None = None) -> int:
             stale.append(f"{path.relative_to(ROOT)} (part {name})")
             if not args.check:
                 path.write_text(new)
+    stale += stale_files(args.check) + stale_images(args.check)
     if args.check and stale:
         print("stale generated documentation: " + ", ".join(stale), file=sys.stderr)
         print("regenerate with: .venv/bin/python tools/gen_docs.py", file=sys.stderr)
