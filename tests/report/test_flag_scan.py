@@ -55,11 +55,10 @@ def test_snapshot_tables_flag_every_few_seed_interval(snapshot):
 
 def _readme_cpu_study() -> str:
     text = (ROOT / "README.md").read_text()
-    start = text.find("the CPU study**")  # the bold lead of its paragraph: "**MetaWorld, the CPU study**"
-    assert start >= 0, "the README has a CPU-study paragraph"
-    end = text.find("\n**", start)  # the next bold paragraph (the twin's) ends it
-    section = text[start : end if end > 0 else len(text)]
-    assert "| PVR |" in section, "the CPU-study paragraph has its table"
+    start = text.find("**The CPU study**")  # its line of the README's generated results (tools/gen_docs.py)
+    assert start >= 0, "the README has a CPU-study line"
+    section = text[start : text.index("\n", start)]
+    assert INTERVAL.search(section), "the CPU-study line quotes its intervals"
     return section
 
 
