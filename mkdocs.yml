@@ -85,6 +85,7 @@ nav:
       - afa.report: api/report.md
       - afa.robots: api/robots.md
       - afa.doctor: api/doctor.md
+  - Changelog: changelog.md
   - Licences: licences.md
 
 markdown_extensions:
