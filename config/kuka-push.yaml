@@ -27,7 +27,7 @@ kuka:
   camera: top
   poolings: [global, afa]
   domains: [id, ood]
-  episodes: 20
+  rollouts: 20
   max_steps: 150
   demo_max_steps: 150
   video: false         # lossless PNG frames: the policies train on the frames the twin renders

@@ -39,6 +39,8 @@ __all__ = ["PolicyRunner", "run_loop", "make_so101", "main"]
 
 log = logging.getLogger("afa.robots.deploy")
 IMAGES_PREFIX = "observation.images."
+#: ``--robot`` values that are simulated tabletop twins (``afa.sim.tabletop`` world names).
+SIM_ROBOTS = ("twin", "kuka")
 
 
 def camera_name(camera_key: str) -> str:
@@ -187,9 +189,9 @@ def make_so101(port: str, cameras: Mapping[str, int | str], width: int | None, h
 def _parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="python -m afa.robots.deploy", description=__doc__.split("\n\n")[0])
     p.add_argument("--policy", required=True, help="policy.pt trained on an imported LeRobot dataset")
-    p.add_argument("--robot", choices=("so101", "twin", "kuka"), default="so101",
-                   help="so101: the follower on --port; twin: the simulated SO-101 (afa.robots.twin); kuka: the "
-                   "simulated KUKA iiwa 14 pushing twin (afa.robots.kuka_twin)")
+    p.add_argument("--robot", choices=("so101", *SIM_ROBOTS), default="so101",
+                   help="so101: the follower on --port; twin: the simulated SO-101; kuka: the simulated KUKA iiwa 14 "
+                   "pushing twin (both afa.robots.twin)")
     p.add_argument("--port", default=None, help="serial port of the SO-101 follower, e.g. /dev/ttyACM0")
     p.add_argument("--robot-id", default="afa_so101", help="LeRobot calibration id of the arm")
     p.add_argument("--camera-index", default="0",
@@ -213,18 +215,12 @@ def main(argv: list[str] | None = None) -> None:
     a = _parser().parse_args(argv)
     logging.basicConfig(level=logging.INFO, format="%(asctime)s %(name)s %(message)s")
     runner = PolicyRunner.load(a.policy, a.weights_dir, a.device, a.margin, a.max_step)
-    if a.robot == "twin":
-        from afa.robots.twin import make_twin
+    if a.robot in SIM_ROBOTS:  # a tabletop twin (afa.sim.tabletop): simulated time, no pacing
+        from afa.robots.twin import make_robot
 
         size = {k: v for k, v in (("height", a.height), ("width", a.width)) if v}
-        robot = make_twin(a.domain, a.seed, a.rollout, cameras=runner.cameras, **size)
-        steps, pace = a.steps or 60, {"sleep": lambda _s: None, "clock": lambda: 0.0}  # simulated time
-    elif a.robot == "kuka":
-        from afa.robots.kuka_twin import make_kuka_twin
-
-        size = {k: v for k, v in (("height", a.height), ("width", a.width)) if v}
-        robot = make_kuka_twin(a.domain, a.seed, a.rollout, cameras=runner.cameras, **size)
-        steps, pace = a.steps or 150, {"sleep": lambda _s: None, "clock": lambda: 0.0}  # simulated time
+        robot = make_robot(a.robot, a.domain, a.seed, a.rollout, cameras=runner.cameras, **size)
+        steps, pace = a.steps or robot.world.max_steps, {"sleep": lambda _s: None, "clock": lambda: 0.0}
     else:
         if not a.port:
             raise SystemExit("--port is required with --robot so101 (the follower's serial port)")
@@ -237,7 +233,7 @@ def main(argv: list[str] | None = None) -> None:
     runner.check_robot(robot)
     log.info("running %s on %s at %d fps%s", a.policy, a.robot, runner.fps, " (dry run)" if a.dry_run else "")
     run_loop(robot, runner, runner.fps, steps, dry_run=a.dry_run, **pace)
-    if a.robot in ("twin", "kuka") and robot.result is not None:
+    if a.robot in SIM_ROBOTS and robot.result is not None:
         print(f"{a.robot} {a.domain} seed {a.seed} rollout {a.rollout}: {robot.result}")
 
 

@@ -1,9 +1,9 @@
 """Table II with both columns, and the counterpart of the paper's Fig. 7 (pushing rollouts under changed light).
 
 ``table_real_world_both`` joins the SO-101 twin's table (``reports/table_real_world.csv``, pick and place,
-``afa.robots.twin_eval.twin_table``) and the pushing twin's (``reports/table_real_world_push.csv``,
-``afa.robots.kuka_eval.kuka_table``) into Table II's layout: one row per (PVR, method), the two tasks' ID and
-OOD columns, each with its interval and n, the paper's numbers beside. ``fig_push_rollouts`` stacks the frame
+``afa.robots.twin_table``) and the pushing twin's (``reports/table_real_world_push.csv``, the same
+writer) into Table II's layout: one row per (PVR, method), the two tasks' ID and
+OOD columns, each with its interval (flagged as the twins' tables flag it) and n, the paper's numbers beside. ``fig_push_rollouts`` stacks the frame
 strips of a PVR and a PVR+AFA episode in one domain (by default ``ood``, whose light is changed) into one
 figure: the paper's Fig. 7 shows the raw PVR's "miss-oriented" push under changed light.
 """
@@ -16,17 +16,17 @@ from pathlib import Path
 from typing import Any
 
 from afa.io import atomic_path, require_file
+from afa.robots.twin_table import METHOD_LABEL, flag
 
 __all__ = ["table_real_world_both", "fig_push_rollouts"]
 
-_LABEL = {"global": "PVR", "afa": "PVR+AFA"}
-_TASKS = (("pick", "SO-101 pick and place", "the `twin_table` rule"),
-          ("push", "KUKA iiwa 14 planar pushing", "the `kuka_table` rule"))
+_TASKS = (("pick", "SO-101 pick and place", "the `twin_table` rule (world twin)"),
+          ("push", "KUKA iiwa 14 planar pushing", "the `twin_table` rule (world kuka)"))
 
 
 def _cell(row: Any) -> str:
-    n = row["n_rollouts"] if "n_rollouts" in row else row["n_episodes"]
-    return f"{row['score']:.1f} [{row['ci_low']:.1f}, {row['ci_high']:.1f}] (n={int(n)})"
+    lo, hi = row["ci_low"], row["ci_high"]
+    return f"{row['score']:.1f} [{lo:.1f}, {hi:.1f}]{flag(int(row['n_seeds']), lo, hi)} (n={int(row['n_rollouts'])})"
 
 
 def table_real_world_both(pick_csv: str | os.PathLike, push_csv: str | os.PathLike, out_md: str | os.PathLike) -> Any:
@@ -40,7 +40,8 @@ def table_real_world_both(pick_csv: str | os.PathLike, push_csv: str | os.PathLi
     lines = ["Table II counterpart, both columns: closed-loop success on the simulated SO-101 (pick and place: "
              "0.5 lifted + 0.5 placed) and KUKA LBR iiwa 14 (planar pushing: 1 on target within 2 cm and 10 "
              "degrees) twins; mean in %, 95% stratified-bootstrap interval over rollouts within seeds, n = seeds x "
-             "rollouts. Paper: DINOv3 on the real robots.", "", head, "|---|---|" + "---|" * 8]
+             "rollouts; \u2020: the interval is flagged by afa.core.stats.interval_flag (degenerate, or too few seeds; the "
+             "tables of each twin say which). Paper: DINOv3 on the real robots.", "", head, "|---|---|" + "---|" * 8]
     joined = []
     for pvr, pooling in keys:
         cells = []
@@ -53,7 +54,7 @@ def table_real_world_both(pick_csv: str | os.PathLike, push_csv: str | os.PathLi
                           "" if row is None or pd.isna(row["paper"]) else f"{row['paper']:.1f}"]
                 joined.append({"task": k, "pvr": pvr, "pooling": pooling, "domain": d,
                                "score": None if row is None else float(row["score"])})
-        lines.append(f"| {pvr} | {_LABEL.get(pooling, pooling)} | " + " | ".join(cells) + " |")
+        lines.append(f"| {pvr} | {METHOD_LABEL.get(pooling, pooling)} | " + " | ".join(cells) + " |")
     with atomic_path(out_md) as tmp:
         Path(tmp).write_text("\n".join(lines) + "\n")
     return pd.DataFrame(joined)
@@ -71,7 +72,7 @@ def fig_push_rollouts(strips: Sequence[tuple[str, str | os.PathLike]], out_pdf: 
 
     if not strips:
         raise ValueError("fig_push_rollouts: no strips")
-    images = [np.asarray(Image.open(require_file(p, "the `kuka_eval` rule")).convert("RGB")) for _, p in strips]
+    images = [np.asarray(Image.open(require_file(p, "the `twin_eval` rule (world kuka)")).convert("RGB")) for _, p in strips]
     width = max(im.shape[1] for im in images)
     fig, axes = plt.subplots(len(images), 1, figsize=(12, 12 * sum(im.shape[0] for im in images) / width + 0.6),
                              squeeze=False)

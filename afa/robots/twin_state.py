@@ -39,27 +39,23 @@ def box_pose(sim: Any) -> np.ndarray:
 
 
 def replay_expert(layouts: Sequence[Any], max_steps: int, sim: Any = None) -> Replay:
-    """Run the scripted expert on each layout as ``afa.sim.so101.record.run_expert`` does (no noise)."""
-    from afa.sim.so101 import SETTLE_STEPS, Expert, TwinSim
+    """Run the scripted expert on each layout through the recorder's own loop (``afa.sim.tabletop.run_expert``,
+    no noise), keeping per frame what its ``on_step`` hook sees: the state, the box and the expert's phase."""
+    from afa.sim.so101 import WORLD, TwinSim
+    from afa.sim.tabletop import run_expert
 
     sim = sim or TwinSim()
     rows: dict[str, list] = {k: [] for k in ("state", "action", "box", "step", "episode", "phase")}
     scores = []
     for e, layout in enumerate(layouts):
-        sim.reset(layout)
-        expert = Expert(sim)
-        settle = 0
-        for t in range(max_steps):
-            state, box = sim.joints.copy(), box_pose(sim)
-            action = expert.act()
-            for k, v in (("state", state), ("action", action), ("box", box), ("step", t), ("episode", e),
-                         ("phase", expert.phase.value)):  # fmt: skip
+
+        def keep(s: Any, action: np.ndarray, expert: Any, e: int = e) -> None:
+            for k, v in (("state", s.joints.copy()), ("action", action), ("box", box_pose(s)), ("step", s.t),
+                         ("episode", e), ("phase", expert.phase.value)):  # fmt: skip
                 rows[k].append(v)
-            sim.step(action)
-            settle += expert.done
-            if settle >= SETTLE_STEPS:
-                break
-        scores.append(sim.score())
+
+        score, _ = run_expert(WORLD, sim, layout, max_steps, keep)
+        scores.append(score)
     return Replay(np.asarray(rows["state"]), np.asarray(rows["action"]), np.asarray(rows["box"]),
                   np.asarray(rows["step"]), np.asarray(rows["episode"]), np.asarray(rows["phase"]), scores)
 

@@ -59,16 +59,17 @@ def test_policies_drive_the_kuka_twin_through_the_deploy_loop_and_cli(kuka_run, 
 
 
 def test_closed_loop_pushing_table(kuka_run, tmp_path):
-    from afa.robots.kuka_eval import evaluate_kuka, kuka_table
+    from afa.robots.twin_eval import evaluate_twin
+    from afa.robots.twin_table import twin_table
 
     _, policies = kuka_run
     csvs = []
     for pooling, path in policies.items():
         out = tmp_path / f"{pooling}.csv"
-        evaluate_kuka([path], ["id", "ood"], 1, 2, out, strip_dir=tmp_path / "strips" / pooling, height=H, width=W)
+        evaluate_twin("kuka", [path], ["id", "ood"], 1, 2, out, strip_dir=tmp_path / "strips" / pooling, height=H, width=W)
         csvs.append(out)
     df = pd.read_csv(csvs[0])
     assert len(df) == 2 and set(df["domain"]) == {"id", "ood"} and (df["steps"] == 2).all()
     assert (tmp_path / "strips" / "global" / "ood.png").is_file()
-    table = kuka_table(csvs, tmp_path / "t.md", tmp_path / "t.csv", reps=200)
+    table = twin_table("kuka", csvs, tmp_path / "t.md", tmp_path / "t.csv", reps=200)
     assert len(table) == 4 and (tmp_path / "t.md").read_text().count("| random_vit_t16 |") == 2

@@ -17,15 +17,15 @@ def test_both_columns_side_by_side_with_the_papers_numbers(tmp_path):
     ])
     push = pd.DataFrame([
         {"pvr": "e", "pooling": "afa", "domain": "ood", "score": 65.0, "ci_low": 45.0, "ci_high": 85.0,
-         "n_episodes": 60, "n_seeds": 3, "median_pos_error_mm": 12.0, "paper": 100.0},
+         "n_rollouts": 60, "n_seeds": 3, "median_pos_error_mm": 12.0, "paper": 100.0},
     ])
     pick.to_csv(tmp_path / "pick.csv", index=False)
     push.to_csv(tmp_path / "push.csv", index=False)
     out = table_real_world_both(tmp_path / "pick.csv", tmp_path / "push.csv", tmp_path / "t.md")
     rows = [line for line in (tmp_path / "t.md").read_text().splitlines() if line.startswith("| e |")]
     assert rows == [
-        "| e | PVR+AFA | 7.5 [0.0, 20.0] (n=20) | 85.0 |  |  |  |  | 65.0 [45.0, 85.0] (n=60) | 100.0 |",
-        "| e | PVR |  |  | 0.0 [0.0, 0.0] (n=20) | 17.5 |  |  |  |  |",
+        "| e | PVR+AFA | 7.5 [0.0, 20.0]\u2020 (n=20) | 85.0 |  |  |  |  | 65.0 [45.0, 85.0]\u2020 (n=60) | 100.0 |",
+        "| e | PVR |  |  | 0.0 [0.0, 0.0]\u2020 (n=20) | 17.5 |  |  |  |  |",
     ]
     assert len(out) == 8 and out["score"].notna().sum() == 3
 

@@ -13,7 +13,7 @@ os.environ.setdefault("MUJOCO_GL", "egl")
 from lerobot.robots.robot import Robot  # noqa: E402
 
 from afa.robots.deploy import _parser, run_loop  # noqa: E402
-from afa.robots.kuka_twin import KukaTwin, KukaTwinConfig, make_kuka_twin  # noqa: E402
+from afa.robots.twin import KukaTwin, KukaTwinConfig, make_kuka_twin  # noqa: E402
 
 NAMES = [f"lbr_iiwa_joint_{k}.pos" for k in range(1, 8)]
 
@@ -71,7 +71,7 @@ def test_recording_has_the_arms_names_and_the_deployed_frames(tmp_path):
     assert ds.meta.robot_type == ROBOT_TYPE and ds.meta.fps == 10 and len(ds) == stats["frames"] > 20
     assert ds.meta.features["observation.state"]["names"] == NAMES == ds.meta.features["action"]["names"]
     assert (root / "afa_masks.h5").is_file()
-    robot = make_kuka_twin("id", DEMO_SEED, stats["layout_episodes"][0], cameras=("top",), height=32, width=32)
+    robot = make_kuka_twin("id", DEMO_SEED, stats["layout_rollouts"][0], cameras=("top",), height=32, width=32)
     robot.connect()
     first = robot.get_observation()["top"]
     robot.disconnect()

@@ -85,18 +85,20 @@ def test_deploy_cli_runs_the_twin(twin_run, capsys):
 
 
 def test_closed_loop_table_ii(twin_run, tmp_path):
-    from afa.robots.twin_eval import PAPER_TABLE_II, evaluate_twin, twin_table
+    from afa.robots.twin_eval import evaluate_twin
+    from afa.robots.twin_table import twin_table
+    from afa.sim.so101 import PAPER_TABLE_II
 
     _, _, _, _, policies = twin_run
     csvs = []
     for pooling, path in policies.items():
         out = tmp_path / f"{pooling}.csv"
-        evaluate_twin([path], ["id", "ood"], 2, 3, out, strip_dir=tmp_path / "strips" / pooling, height=H, width=W)
+        evaluate_twin("twin", [path], ["id", "ood"], 2, 3, out, strip_dir=tmp_path / "strips" / pooling, height=H, width=W)
         csvs.append(out)
     df = pd.read_csv(csvs[0])
     assert len(df) == 4 and set(df["domain"]) == {"id", "ood"} and (df["steps"] == 3).all()
     assert (tmp_path / "strips" / "global" / "ood.png").is_file()
-    table = twin_table(csvs, tmp_path / "t.md", tmp_path / "t.csv", reps=200)
+    table = twin_table("twin", csvs, tmp_path / "t.md", tmp_path / "t.csv", reps=200)
     cell = table[(table.pooling == "afa") & (table.domain == "ood")].iloc[0]
     assert cell.n_rollouts == 2 and cell.ci_low <= cell.score <= cell.ci_high
     md = (tmp_path / "t.md").read_text()

@@ -112,7 +112,7 @@ def test_replay_matches_the_recorders_expert_and_feeds_both_state_policies(sim):
     layouts = [sample_layout("id", 1000, r) for r in range(2)]
     rep = replay_expert(layouts, 80, sim)
     seen = []
-    run_expert(sim, layouts[1], 80, lambda s, a: seen.append((s.joints.copy(), a.copy())))
+    run_expert(sim, layouts[1], 80, lambda s, a, e: seen.append((s.joints.copy(), a.copy())))
     mine = rep.episode == 1
     assert rep.scores == [1.0, 1.0] and mine.sum() == len(seen)
     np.testing.assert_allclose(rep.state[mine], [s for s, _ in seen], atol=1e-9)
@@ -131,7 +131,7 @@ def test_paired_difference_pairs_by_scene_and_refuses_unpaired_rollouts():
     import pandas as pd
 
     from afa.core.stats import sign_flip_pvalue
-    from afa.robots.twin_eval import paired_difference
+    from afa.robots.twin_table import paired_difference
 
     rows = []
     for pooling, scores in (("afa", [1, 1, 0.5, 0, 1, 1]), ("global", [0, 1, 0, 0, 0.5, 1])):
@@ -170,7 +170,7 @@ def test_the_ladder_end_to_end_at_tiny_size(tmp_path):
     evals = []
     for pooling, outs in policies.items():
         evals.append(tmp_path / f"{pooling}_id.csv")
-        evaluate_twin(outs, ["id"], 2, 3, evals[-1], height=48, width=48)
+        evaluate_twin("twin", outs, ["id"], 2, 3, evals[-1], height=48, width=48)
     out = tmp_path / "report"
     rows = run_ladder(root, paths["train"][0], paths["test"][0], paths["train"][1], paths["test"][1],
                       {p: [str(o) for o in outs] for p, outs in policies.items()}, evals, out / "d.md", out / "d.csv",

@@ -61,8 +61,7 @@ def test_lossless_recording_gives_the_deployed_frames_and_video_does_not(tmp_pat
     from lerobot.datasets.lerobot_dataset import LeRobotDataset
 
     from afa.robots.importer import _hwc_uint8
-    from afa.sim.so101 import record_demos
-    from afa.sim.so101.record import DEMO_SEED
+    from afa.sim.so101 import DEMO_SEED, record_demos
 
     stats = {}
     for video in (False, True):

@@ -304,9 +304,11 @@ properties:
       camera: {description: "The cameras the policies see: top (top-down), front (across the table), or both side by side.", type: string, enum: [top, front, both], default: top}
       poolings: {description: "Poolings compared (Table II: the PVR's own feature, global, against afa).", type: array, items: {type: string}, default: [global, afa]}
       domains: {description: "Evaluation domains: id, distractors, lighting, ood (distractors + lighting).", type: array, items: {type: string, enum: [id, distractors, lighting, ood]}, default: [id, ood]}
-      episodes: {description: "Closed-loop episodes per (policy seed, domain) (the paper: 10 in domain, 16 out of domain).", type: integer, minimum: 1, default: 20}
-      max_steps: {description: Control steps per episode at 10 fps (the expert needs ~70)., type: integer, minimum: 1, default: 150}
+      rollouts: {description: "Closed-loop rollouts per (policy seed, domain) (the paper: 10 in domain, 16 out of domain). Was `episodes`: that key is refused with this name.", type: integer, minimum: 1, default: 20}
+      episodes: {description: "Renamed `rollouts` (one name for both twins, docs/design.md); refused with a message naming it.", type: integer}
+      max_steps: {description: Control steps per rollout at 10 fps (the expert needs ~70)., type: integer, minimum: 1, default: 150}
       demo_max_steps: {description: Control steps an expert episode may take before it is discarded., type: integer, minimum: 10, default: 150}
+      noise_deg: {description: "While recording, the arm executes the expert's targets plus Gaussian noise of this standard deviation (degrees, all seven joints) until the expert is done; the labels stay the clean targets (DART). 0: none.", type: number, minimum: 0, default: 0}
       video: {description: "true: the cameras as AV1 videos (lerobot-record's default); false: lossless PNG frames (the frames the twin renders when deployed).", type: boolean, default: false}
       bootstrap_reps: {description: Stratified-bootstrap resamples of the table's intervals., type: integer, minimum: 100, default: 2000}
   cluster:

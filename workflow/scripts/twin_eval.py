@@ -1,4 +1,4 @@
-"""Rule twin_eval: closed-loop rollouts on the twin through the deploy loop."""
+"""Rule twin_eval: closed-loop rollouts on a tabletop twin through the deploy loop."""
 
 from pathlib import Path
 
@@ -10,10 +10,11 @@ preload_torchvision()
 ensure_gl_backend()
 from afa.robots.twin_eval import evaluate_twin  # noqa: E402
 
-t = snakemake.params.twin
+t = snakemake.params.cfg
 h, w = t["image_size"]
-strips = Path(snakemake.output.strip).parent / f".{snakemake.wildcards.domain}"
-evaluate_twin(list(snakemake.input.policies), [snakemake.wildcards.domain], t["rollouts"], t["max_steps"],
+domain = snakemake.wildcards.domain
+strips = Path(snakemake.output.strip).parent / f".{domain}"
+evaluate_twin(snakemake.params.world, list(snakemake.input.policies), [domain], t["rollouts"], t["max_steps"],
               snakemake.output.csv, weights_dir=snakemake.params.weights_dir, strip_dir=strips, height=h, width=w)
-(strips / f"{snakemake.wildcards.domain}.png").replace(snakemake.output.strip)
+(strips / f"{domain}.png").replace(snakemake.output.strip)
 strips.rmdir()

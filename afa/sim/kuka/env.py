@@ -2,7 +2,8 @@
 
 An action is the seven joint targets (degrees, ``JOINTS`` order), held by the position actuators for one
 control period (``CONTROL_DT`` = 0.1 s, 50 physics steps of 2 ms): the twin runs at ``FPS`` = 10 frames per
-second, as the SO-101 twin does. The observed state is the seven measured joint positions in degrees.
+second, as the SO-101 twin does. The simulator base (reset, step, cameras, masks, close) is
+``afa.sim.tabletop.TabletopSim``. The observed state is the seven measured joint positions in degrees.
 
 Success (the task's only score, 0 or 1): at the end of the episode the block's centre lies within
 ``POS_TOL`` of the target's and its yaw within ``YAW_TOL_DEG`` of the target's, modulo 180 degrees
@@ -17,6 +18,7 @@ import numpy as np
 
 from afa.sim.kuka.assets import JOINTS
 from afa.sim.kuka.layout import BLOCK_HALF, POS_TOL, TARGET, YAW_TOL_DEG, Layout, yaw_error
+from afa.sim.tabletop import TabletopSim
 
 __all__ = ["FPS", "CONTROL_DT", "HOME_DEG", "MASK_LABELS", "on_target", "block_pose_of", "KukaSim"]
 
@@ -42,46 +44,28 @@ def block_pose_of(qpos7: np.ndarray) -> tuple[float, float, float]:
     return float(qpos7[0]), float(qpos7[1]), float(np.arctan2(2 * (w * qz + qx * qy), 1 - 2 * (qy * qy + qz * qz)))
 
 
-class KukaSim:
+class KukaSim(TabletopSim):
     """One simulated pushing scene. ``reset(layout)``, then ``step(targets_deg)`` once per control period."""
 
-    def __init__(self, height: int = 224, width: int = 224):
-        import mujoco
+    mask_groups = ("robot", "block", "target", "items")
+    label = "pushing twin"
 
+    def __init__(self, height: int = 224, width: int = 224):
         from afa.sim.kuka.scene import build_model, geom_groups
 
-        self.model = build_model()
-        self.data = mujoco.MjData(self.model)
-        self.height, self.width = int(height), int(width)
-        self._renderer: Any = None
-        self.n_substeps = int(round(CONTROL_DT / self.model.opt.timestep))
+        model = build_model()
+        super().__init__(model, JOINTS, geom_groups(model), height, width, FPS)
         m = self.model
-        self.qadr = np.array([m.jnt_qposadr[m.joint(j).id] for j in JOINTS])
-        self.dadr = np.array([m.jnt_dofadr[m.joint(j).id] for j in JOINTS])
-        self.act_ids = np.array([m.actuator(j).id for j in JOINTS])
-        self.ctrl_lo, self.ctrl_hi = m.actuator_ctrlrange[self.act_ids].T
         self.block_qadr = int(m.jnt_qposadr[m.joint("block").id])
         self.tip_site = int(m.site("tip").id)
-        self.groups = geom_groups(m)
-        self.layout: Layout | None = None
-        self.t = 0
 
-    def reset(self, layout: Layout) -> None:
-        import mujoco
+    def home(self) -> np.ndarray:
+        return np.asarray(HOME_DEG)
 
+    def apply_layout(self, layout: Layout) -> None:
         from afa.sim.kuka.scene import apply_layout
 
         apply_layout(self.model, self.data, layout)
-        home = np.deg2rad(np.asarray(HOME_DEG))
-        self.data.qpos[self.qadr] = home
-        self.data.ctrl[self.act_ids] = home
-        mujoco.mj_forward(self.model, self.data)
-        self.layout, self.t = layout, 0
-
-    @property
-    def joints(self) -> np.ndarray:
-        """Measured joint positions (degrees, ``JOINTS`` order)."""
-        return np.rad2deg(self.data.qpos[self.qadr])
 
     @property
     def block_pose(self) -> tuple[float, float, float]:
@@ -93,18 +77,6 @@ class KukaSim:
         """World position of the pusher's tip."""
         return self.data.site_xpos[self.tip_site].copy()
 
-    def step(self, targets: np.ndarray) -> None:
-        """Hold the seven joint targets (degrees) for one control period."""
-        import mujoco
-
-        targets = np.asarray(targets, np.float64)
-        if targets.shape != (7,) or not np.isfinite(targets).all():
-            raise ValueError(f"the pushing twin takes 7 finite joint targets ({', '.join(JOINTS)}), got {targets}")
-        self.data.ctrl[self.act_ids] = np.clip(np.deg2rad(targets), self.ctrl_lo, self.ctrl_hi)
-        for _ in range(self.n_substeps):
-            mujoco.mj_step(self.model, self.data)
-        self.t += 1
-
     def success(self) -> bool:
         """Is the block on the target now (and still on the table)?"""
         x, y, yaw = self.block_pose
@@ -114,41 +86,9 @@ class KukaSim:
     def score(self) -> float:
         return float(self.success())
 
-    def _r(self) -> Any:
-        if self._renderer is None:
-            import mujoco
-
-            from afa.sim.gl import check_display
-
-            check_display()
-            self._renderer = mujoco.Renderer(self.model, self.height, self.width)
-        return self._renderer
-
-    def render(self, camera: str) -> np.ndarray:
-        """RGB uint8 (H, W, 3) of ``camera`` (``top`` or ``front``)."""
-        r = self._r()
-        r.update_scene(self.data, camera=camera)
-        return r.render().copy()
-
-    def masks(self, camera: str = "top") -> np.ndarray:
-        """Per-pixel labels uint8 (H, W) of ``camera`` (``MASK_LABELS``)."""
-        import mujoco
-
-        r = self._r()
-        r.enable_segmentation_rendering()
-        try:
-            r.update_scene(self.data, camera=camera)
-            seg = r.render()
-        finally:
-            r.disable_segmentation_rendering()
-        ids, types = seg[..., 0], seg[..., 1]
-        out = np.zeros(ids.shape, np.uint8)
-        geom = types == int(mujoco.mjtObj.mjOBJ_GEOM)
-        for label, key in ((1, "robot"), (2, "block"), (3, "target"), (4, "items")):
-            out[geom & np.isin(ids, self.groups[key])] = label
-        return out
-
-    def close(self) -> None:
-        if self._renderer is not None:
-            self._renderer.close()
-            self._renderer = None
+    def result(self) -> dict[str, Any]:
+        """Score 0 / 1, success, the block's final pose and its errors, steps."""
+        x, y, yaw = self.block_pose
+        return {"score": self.score(), "success": self.success(), "x": x, "y": y, "yaw": yaw,
+                "pos_error": float(np.hypot(x - TARGET[0], y - TARGET[1])),
+                "yaw_error_deg": float(np.rad2deg(yaw_error(yaw))), "steps": self.t}

@@ -1,4 +1,4 @@
-"""Scenes of the KUKA pushing twin as pure functions of (domain, seed, episode): the block's start pose,
+"""Scenes of the KUKA pushing twin as pure functions of (domain, seed, rollout): the block's start pose,
 distractors, lighting.
 
 The paper's second real-world task (its Sec. IV-D, Table II): a KUKA LBR iiwa 14 pushes an object across a
@@ -11,9 +11,9 @@ forward, z up):
   yaw ``START_YAW_DEG`` either way from the target's (a rectangle repeats every 180 degrees);
 - success (``afa.sim.kuka.env.on_target``): the block's centre within ``POS_TOL`` of the target's and its
   yaw within ``YAW_TOL_DEG`` (modulo 180 degrees) at the end of the episode;
-- domains as the SO-101 twin's: ``id``, ``distractors`` (1-7 of the same 20 items, ``afa.sim.so101.items``,
+- domains as the SO-101 twin's: ``id``, ``distractors`` (1-7 of the same 20 items, ``afa.sim.tabletop.items``,
   clear of the block's start, the target and the corridor between them and the arm), ``lighting`` (the key
-  light's direction, colour and brightness changed, drawn as the SO-101 twin draws them) and ``ood`` (both).
+  light's direction, colour and brightness changed, ``afa.sim.tabletop.layout.sample_light``) and ``ood`` (both).
 
 Nothing here touches MuJoCo: a ``Layout`` is plain numbers, applied to a model by ``afa.sim.kuka.scene``.
 """
@@ -26,13 +26,25 @@ from typing import Any
 import numpy as np
 
 from afa.core.utils import stable_hash
-from afa.sim.so101.layout import Light, PlacedItem
+from afa.sim.tabletop.layout import (
+    CLEARANCE,
+    DOMAINS,
+    MAX_DISTRACTORS,
+    N_CANDIDATES,
+    Light,
+    PlacedItem,
+    check_domain,
+    check_scene_index,
+    clear_of_placed,
+    distractors_and_light,
+    place_items,
+    segment_distance,
+)
 
 __all__ = ["DOMAINS", "BLOCK_HALF", "TARGET", "START_RADIUS", "START_BEARING_DEG", "START_YAW_DEG", "POS_TOL",
            "YAW_TOL_DEG", "MAX_DISTRACTORS", "CLEARANCE", "Light", "PlacedItem", "Layout", "sample_layout",
            "yaw_error", "corridor_distance", "check_clear"]
 
-DOMAINS: tuple[str, ...] = ("id", "distractors", "lighting", "ood")
 BLOCK_HALF = (0.06, 0.03, 0.025)
 #: The target pose of the block's centre (x, y, yaw).
 TARGET = (0.58, 0.0, 0.0)
@@ -42,13 +54,10 @@ START_BEARING_DEG = (-35.0, 35.0)
 START_YAW_DEG = 45.0
 POS_TOL = 0.02
 YAW_TOL_DEG = 10.0
-MAX_DISTRACTORS = 7
-CLEARANCE = 0.04
 #: Where items may stand: a box of the table in the cameras' view, around the workspace.
 ITEM_X = (0.30, 0.90)
 ITEM_Y = (-0.42, 0.42)
 BASE_RADIUS = 0.15
-N_CANDIDATES = 64
 
 
 def yaw_error(yaw: float, target: float = TARGET[2]) -> float:
@@ -58,11 +67,11 @@ def yaw_error(yaw: float, target: float = TARGET[2]) -> float:
 
 @dataclass(frozen=True)
 class Layout:
-    """Everything an episode's scene varies."""
+    """Everything a rollout's scene varies."""
 
     domain: str
     seed: int
-    episode: int
+    rollout: int
     block_x: float
     block_y: float
     block_yaw: float
@@ -86,14 +95,8 @@ def corridor_distance(p: np.ndarray, start_xy: np.ndarray) -> np.ndarray:
 
     The block sweeps the first; the arm's links lie over the other two.
     """
-    p = np.asarray(p, np.float64)
     base, goal = np.zeros(2), np.asarray(TARGET[:2])
-    out = np.full(p.shape[:-1], np.inf)
-    for a, b in ((start_xy, goal), (base, start_xy), (base, goal)):
-        ab = b - a
-        t = np.clip(((p - a) @ ab) / max(float(ab @ ab), 1e-12), 0.0, 1.0)
-        out = np.minimum(out, np.linalg.norm(p - (a + t[..., None] * ab), axis=-1))
-    return out
+    return segment_distance(p, ((start_xy, goal), (base, start_xy), (base, goal)))
 
 
 def check_clear(xy: np.ndarray, radius: float, start_xy: np.ndarray, placed: list[tuple[np.ndarray, float]]) -> bool:
@@ -104,56 +107,31 @@ def check_clear(xy: np.ndarray, radius: float, start_xy: np.ndarray, placed: lis
         return False
     if np.linalg.norm(xy) < CLEARANCE + radius + BASE_RADIUS:
         return False
-    return all(np.linalg.norm(xy - q) >= radius + r + 0.01 for q, r in placed)
+    return clear_of_placed(xy, radius, placed)
 
 
 def _place_items(rng: np.random.Generator, start_xy: np.ndarray) -> tuple[PlacedItem, ...]:
-    from afa.sim.so101.items import ITEMS
+    def spots(rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
+        return rng.uniform(*ITEM_X, N_CANDIDATES), rng.uniform(*ITEM_Y, N_CANDIDATES)
 
-    n = int(rng.integers(1, MAX_DISTRACTORS + 1))
-    chosen = rng.choice(len(ITEMS), size=n, replace=False)
-    placed: list[tuple[np.ndarray, float]] = []
-    out = []
-    for k in chosen:
-        xs, ys = rng.uniform(*ITEM_X, N_CANDIDATES), rng.uniform(*ITEM_Y, N_CANDIDATES)
-        yaw = float(rng.uniform(-np.pi, np.pi))
-        for x, y in zip(xs, ys):
-            xy = np.array([x, y])
-            if check_clear(xy, ITEMS[k].radius, start_xy, placed):
-                placed.append((xy, ITEMS[k].radius))
-                out.append(PlacedItem(int(k), float(x), float(y), yaw))
-                break
-    return tuple(out)
+    return place_items(rng, spots, lambda xy, radius, placed: check_clear(xy, radius, start_xy, placed))
 
 
-def _light(rng: np.random.Generator) -> Light:
-    """A changed key light, drawn as the SO-101 twin draws its own (``afa.sim.so101.layout``)."""
-    tilt, az = np.deg2rad(rng.uniform(30, 60)), rng.uniform(-np.pi, np.pi)
-    d = np.array([np.sin(tilt) * np.cos(az), np.sin(tilt) * np.sin(az), -np.cos(tilt)])
-    colour = rng.uniform(0.35, 1.0, 3)
-    colour = colour / colour.max() * rng.uniform(0.5, 1.0)
-    return Light(tuple(float(v) for v in d), tuple(float(v) for v in colour), float(rng.uniform(0.1, 0.5)))
+def sample_layout(domain: str, seed: int, rollout: int) -> Layout:
+    """The scene of rollout ``rollout`` of seed ``seed`` in ``domain``; the same arguments give the same scene.
 
-
-def sample_layout(domain: str, seed: int, episode: int) -> Layout:
-    """The scene of episode ``episode`` of seed ``seed`` in ``domain``; the same arguments give the same scene.
-
-    The block's start is drawn from a stream of its own per (seed, episode), shared by every domain, so a
+    The block's start is drawn from a stream of its own per (seed, rollout), shared by every domain, so a
     policy meets the same start poses in and out of domain and only the distractors and light change.
     """
-    if domain not in DOMAINS:
-        raise ValueError(f"unknown pushing domain {domain!r}; domains: {', '.join(DOMAINS)}")
-    for name, v in (("seed", seed), ("episode", episode)):
-        if isinstance(v, bool) or not isinstance(v, (int, np.integer)) or v < 0:
-            raise ValueError(f"{name} must be an integer >= 0, got {v!r}")
-    pose = _rng("block", int(seed), int(episode))
+    check_domain(domain, "pushing")
+    check_scene_index(seed=seed, rollout=rollout)
+    pose = _rng("block", int(seed), int(rollout))
     r = pose.uniform(*START_RADIUS)
     bearing = np.deg2rad(pose.uniform(*START_BEARING_DEG)) + (0.0 if pose.random() < 0.5 else np.pi)
     x = TARGET[0] - r * np.sin(bearing)
     y = TARGET[1] + r * np.cos(bearing)
     yaw = TARGET[2] + float(np.deg2rad(pose.uniform(-START_YAW_DEG, START_YAW_DEG)))
-    rng = _rng(domain, int(seed), int(episode))
+    rng = _rng(domain, int(seed), int(rollout))
     start = np.array([x, y])
-    items = _place_items(rng, start) if domain in ("distractors", "ood") else ()
-    light = _light(rng) if domain in ("lighting", "ood") else Light()
-    return Layout(domain, int(seed), int(episode), float(x), float(y), yaw, light, items)
+    items, light = distractors_and_light(domain, rng, lambda g: _place_items(g, start))
+    return Layout(domain, int(seed), int(rollout), float(x), float(y), yaw, light, items)

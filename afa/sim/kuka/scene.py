@@ -1,5 +1,5 @@
 """The pushing twin's MuJoCo model: the iiwa 14 on a table with a pusher at its flange, the block, the target
-region, two cameras and the SO-101 twin's 20 distractor items.
+region, two cameras and the tabletop kit's 20 distractor items (``afa.sim.tabletop``).
 
 Built once per process with ``mujoco.MjSpec`` (``build_model``) and reused for every scene: a layout
 (``afa.sim.kuka.layout``) moves the block, the items and the light in the compiled model (``apply_layout``).
@@ -27,12 +27,19 @@ import numpy as np
 
 from afa.sim.kuka.assets import FLANGE_Z, JOINTS, LINKS
 from afa.sim.kuka.layout import BLOCK_HALF, TARGET, Layout
+from afa.sim.tabletop.scene import (
+    HIDDEN_Z,
+    add_floor_and_key_light,
+    add_items,
+    apply_items_and_light,
+    configure_render,
+    set_free_pose,
+)
 
 __all__ = ["CAMERAS", "HIDDEN_Z", "KEY_GAIN", "TOOL_RADIUS", "TOOL_LENGTH", "KP", "KV", "build_model", "apply_layout",
            "geom_groups", "look_at"]
 
 CAMERAS: tuple[str, ...] = ("top", "front")
-HIDDEN_Z = -0.5  # items not in the scene stand under the table
 #: The key light's brightness on this table relative to the SO-101 twin's (``Light.diffuse`` x this): at 1 the
 #: in-domain top frame saturated (65% of its channel values at 250 or more; 2% at 0.6 with the matte table).
 KEY_GAIN = 0.6
@@ -53,28 +60,6 @@ def look_at(pos: np.ndarray, target: np.ndarray) -> list[float]:
     x = np.cross(up, z)
     x /= np.linalg.norm(x)
     return [*x, *np.cross(z, x)]
-
-
-def _add_items(spec: Any, world: Any, mujoco: Any) -> None:
-    """The SO-101 twin's 20 items (``afa.sim.so101.items``), built as its scene builds them: static, no contacts."""
-    from afa.sim.so101.items import ITEMS, TEXTURES
-
-    for name, (builtin, rgb1, rgb2, _) in TEXTURES.items():
-        spec.add_texture(name=f"tex_{name}", type=mujoco.mjtTexture.mjTEXTURE_CUBE,
-                         builtin=getattr(mujoco.mjtBuiltin, f"mjBUILTIN_{builtin.upper()}"),
-                         rgb1=list(rgb1), rgb2=list(rgb2), width=64, height=64)
-        mat = spec.add_material(name=f"mat_{name}")
-        mat.textures[mujoco.mjtTextureRole.mjTEXROLE_RGB] = f"tex_{name}"
-    for k, item in enumerate(ITEMS):
-        body = world.add_body(name=f"item{k}_{item.name}", pos=[0, 0, HIDDEN_Z])
-        for j, part in enumerate(item.parts):
-            g = body.add_geom(name=f"item{k}_{j}", type=getattr(mujoco.mjtGeom, f"mjGEOM_{part.geom.upper()}"),
-                              size=[*part.size, 0, 0][:3], pos=list(part.pos), rgba=list(part.rgba),
-                              contype=0, conaffinity=0)
-            g.alt.type = mujoco.mjtOrientation.mjORIENTATION_EULER
-            g.alt.euler = list(part.euler)
-            if part.texture:
-                g.material = f"mat_{part.texture}"
 
 
 def _arm(spec: Any, mujoco: Any) -> None:
@@ -106,16 +91,13 @@ def _arm(spec: Any, mujoco: Any) -> None:
 
 def _world(spec: Any, mujoco: Any) -> None:
     world = spec.worldbody
-    world.add_geom(name="floor", type=mujoco.mjtGeom.mjGEOM_PLANE, size=[3, 3, 0.1], pos=[0, 0, -0.75],
-                   rgba=[0.3, 0.3, 0.32, 1])
+    add_floor_and_key_light(world, 3.0, (0.5, 0.0, 2.0))
     spec.add_material(name="matte", specular=0.05, shininess=0.1)  # no glare from the lights above the camera
     world.add_geom(name="table", type=mujoco.mjtGeom.mjGEOM_BOX, size=list(_TABLE_HALF), material="matte",
                    pos=[*_TABLE_CENTRE, -_TABLE_HALF[2]], rgba=[0.72, 0.58, 0.42, 1], friction=[0.5, 0.005, 0.0001])
     world.add_geom(name="target", type=mujoco.mjtGeom.mjGEOM_BOX, size=[BLOCK_HALF[0], BLOCK_HALF[1], 0.0005],
                    pos=[TARGET[0], TARGET[1], 0.0006], quat=[np.cos(TARGET[2] / 2), 0, 0, np.sin(TARGET[2] / 2)],
                    rgba=[0.2, 0.75, 0.3, 1], contype=0, conaffinity=0)
-    world.add_light(name="key", pos=[0.5, 0, 2.0], dir=[0, 0, -1], diffuse=[0.8, 0.8, 0.8], castshadow=False,
-                    directional=True)
     block = world.add_body(name="block", pos=[TARGET[0], TARGET[1] + 0.2, BLOCK_HALF[2]])
     block.add_freejoint(name="block")
     block.add_geom(name="block", type=mujoco.mjtGeom.mjGEOM_BOX, size=list(BLOCK_HALF), mass=0.3,
@@ -135,13 +117,10 @@ def build_model() -> Any:
 
     spec = arm_spec()
     spec.option.timestep = 0.002
-    spec.visual.headlight.ambient = [0.35, 0.35, 0.35]
-    spec.visual.headlight.diffuse = [0.3, 0.3, 0.3]
-    spec.visual.quality.shadowsize = 0
-    spec.visual.global_.offwidth, spec.visual.global_.offheight = 640, 480
+    configure_render(spec)
     _arm(spec, mujoco)
     _world(spec, mujoco)
-    _add_items(spec, spec.worldbody, mujoco)
+    add_items(spec, spec.worldbody)
     return spec.compile()
 
 
@@ -163,20 +142,7 @@ def apply_layout(model: Any, data: Any, layout: Layout) -> None:
     """Put the block, the items and the light of ``layout`` into ``model``/``data`` (arm at its zero pose)."""
     import mujoco
 
-    from afa.sim.so101.items import ITEMS
-
     mujoco.mj_resetData(model, data)
-    for k in range(len(ITEMS)):
-        model.body(f"item{k}_{ITEMS[k].name}").pos[:] = (0, 0, HIDDEN_Z)
-    for p in layout.items:
-        b = model.body(f"item{p.item}_{ITEMS[p.item].name}")
-        b.pos[:] = (p.x, p.y, 0.0)
-        b.quat[:] = (np.cos(p.yaw / 2), 0, 0, np.sin(p.yaw / 2))
-    key = model.light("key")
-    key.dir[:] = layout.light.direction
-    key.diffuse[:] = KEY_GAIN * np.asarray(layout.light.diffuse)
-    model.vis.headlight.ambient[:] = layout.light.ambient
-    adr = model.jnt_qposadr[model.joint("block").id]
-    data.qpos[adr : adr + 3] = (layout.block_x, layout.block_y, BLOCK_HALF[2])
-    data.qpos[adr + 3 : adr + 7] = (np.cos(layout.block_yaw / 2), 0, 0, np.sin(layout.block_yaw / 2))
+    apply_items_and_light(model, layout, KEY_GAIN)
+    set_free_pose(model, data, "block", (layout.block_x, layout.block_y, BLOCK_HALF[2]), layout.block_yaw)
     mujoco.mj_forward(model, data)

@@ -24,24 +24,21 @@ def scene_frames(domain: str, seed: int, rollout: int, n_frames: int, height: in
     ``images`` uint8 (n, H, W, 3) of ``camera`` (``top``, ``wrist``, or ``both``: (n, H, 2 W, 3), the views
     side by side as the importer places them), ``proprio`` (n, 6) joint positions, ``actions`` (n, 6) the expert's
     targets, ``step`` (n,) their control steps; and ``score``, the expert's score in that scene."""
+    from afa.sim.so101 import VIEWS, WORLD
     from afa.sim.so101.env import TwinSim
-    from afa.sim.so101.layout import sample_layout
-    from afa.sim.so101.record import VIEWS, run_expert
+    from afa.sim.tabletop import run_expert
 
     if n_frames < 1:
         raise ValueError(f"n_frames must be >= 1, got {n_frames}")
     seen: list[tuple[np.ndarray, np.ndarray, np.ndarray]] = []
     views = VIEWS[camera]
 
-    def grab(s: Any, action: np.ndarray) -> None:
+    def grab(s: Any, action: np.ndarray, expert: Any) -> None:
         image = np.concatenate([s.render(c) for c in views], axis=1)
         seen.append((image, s.joints.astype(np.float32), np.asarray(action, np.float32)))
 
-    sim = TwinSim(height, width)
-    try:
-        score, _ = run_expert(sim, sample_layout(domain, seed, rollout), max_steps, grab)
-    finally:
-        sim.close()
+    with TwinSim(height, width) as sim:
+        score, _ = run_expert(WORLD, sim, WORLD.sample_layout(domain, seed, rollout), max_steps, grab)
     idx = np.unique(np.linspace(0, len(seen) - 1, n_frames).round().astype(int))
     return {"images": np.stack([seen[i][0] for i in idx]), "proprio": np.stack([seen[i][1] for i in idx]),
             "actions": np.stack([seen[i][2] for i in idx]), "step": idx.astype(np.int32), "score": score}
@@ -55,7 +52,7 @@ def write_scene_frames(out_path: str | os.PathLike, domain: str, seed: int, n_fr
     import afa
     from afa.io import atomic_path
     from afa.io import demos as demos_file
-    from afa.sim.so101.record import CAMERA_KEYS, VIEWS
+    from afa.sim.so101 import CAMERA_KEYS, VIEWS
 
     fr = scene_frames(domain, seed, 0, n_frames, height, width, camera)
     n, k = len(fr["images"]), len(VIEWS[camera])

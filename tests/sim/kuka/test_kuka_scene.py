@@ -29,7 +29,7 @@ from afa.sim.kuka.layout import (  # noqa: E402
     START_YAW_DEG,
     corridor_distance,
 )
-from afa.sim.so101.items import ITEMS  # noqa: E402
+from afa.sim.tabletop.items import ITEMS  # noqa: E402
 
 
 @pytest.fixture(scope="module")

@@ -11,7 +11,6 @@ os.environ.setdefault("MUJOCO_GL", "egl")
 
 from afa.sim.so101 import DOMAINS, JOINTS, TwinSim, sample_layout, score_of  # noqa: E402
 from afa.sim.so101.env import from_lerobot, to_lerobot  # noqa: E402
-from afa.sim.so101.items import ITEMS  # noqa: E402
 from afa.sim.so101.layout import (  # noqa: E402
     BOX_HALF,
     BOX_RADIUS,
@@ -20,6 +19,7 @@ from afa.sim.so101.layout import (  # noqa: E402
     MAX_DISTRACTORS,
     path_keepout_distance,
 )
+from afa.sim.tabletop.items import ITEMS  # noqa: E402
 
 
 @pytest.fixture(scope="module")
@@ -195,7 +195,7 @@ def test_expert_labels_stay_clean_when_its_executed_actions_are_perturbed(sim):
 
         sim.step = step
         try:
-            run_expert(sim, sample_layout("id", 0, 1), 8, lambda s, a: seen.append(a.copy()), noise,
+            run_expert(sim, sample_layout("id", 0, 1), 8, lambda s, a, e: seen.append(a.copy()), noise,
                        np.random.default_rng(7))  # fmt: skip
         finally:
             del sim.step

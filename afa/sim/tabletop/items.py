@@ -1,4 +1,4 @@
-"""The twin's 20 distractor items: everyday objects built procedurally from MuJoCo primitives.
+"""The tabletop worlds' 20 distractor items: everyday objects built procedurally from MuJoCo primitives.
 
 Each item is a static body of one to three geoms (no contacts: ``contype = conaffinity = 0``, so, as with
 the MetaWorld distractors, they never change the physics; they are kept clear of the arm's path instead).
