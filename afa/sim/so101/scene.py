@@ -8,8 +8,9 @@ Built once per process with ``mujoco.MjSpec`` (``build_model``) and reused for e
 - Box: a 4 cm blue cube (freejoint, 30 g); the fingertip pads of the package's model are switched on
   (its ``jaw_pads`` option), since the gripper's convex-hull meshes pinch a box at single points.
 - Can: a ring of ``CAN_SEGMENTS`` thin boxes around a disc, static, grey (a tin can).
-- Cameras: ``top`` above the workspace looking straight down (the paper's top-down ZED2i) and ``wrist`` on
-  the gripper looking along the jaws (the SO-101's wrist camera).
+- Cameras: ``top`` (the paper's ZED2i) mounted at the arm's right looking down ~45 degrees on the workspace,
+  so the gripper does not hide the box at the grasp as a straight-down view did, and ``wrist`` on the gripper
+  looking along the jaws (the SO-101's wrist camera).
 - Lights: a key light (no shadows: shadows cost 3x the render time on a CPU, FACTS.md) and the headlight.
 """
 
@@ -28,14 +29,6 @@ from afa.sim.so101.layout import (
     CAN_XY,
     Layout,
 )
-from afa.sim.tabletop.scene import (
-    HIDDEN_Z,
-    add_floor_and_key_light,
-    add_items,
-    apply_items_and_light,
-    configure_render,
-    set_free_pose,
-)
 
 __all__ = ["CAMERAS", "CAN_SEGMENTS", "HIDDEN_Z", "build_model", "apply_layout", "geom_groups"]
 
@@ -48,7 +41,10 @@ JAW_MESHES: tuple[str, ...] = ("wrist_roll_follower_so101_v1", "moving_jaw_so101
 #: time constant 4 ms (twice the 2 ms step, the stiffest MuJoCo integrates stably) and critical damping.
 PAD_FRICTION = (1.0, 1.0, 0.004, 0.0001, 0.0001)
 PAD_SOLREF = (0.004, 1.0)
+#: The top camera's mount (m), the point it looks at (the workspace's middle) and its vertical field of view (deg).
+TOP_POS, TOP_TARGET, TOP_FOVY = (0.14, -0.50, 0.50), (0.12, 0.04, 0.0), 42.0
 CAN_SEGMENTS = 16
+HIDDEN_Z = -0.5  # items not in the scene stand under the table
 _TABLE_HALF = (0.45, 0.45, 0.02)
 
 
@@ -66,11 +62,75 @@ def _add_can(world: Any, mujoco: Any) -> None:
                  pos=[0, 0, 0.002], rgba=grey)
 
 
+def _add_items(spec: Any, world: Any, mujoco: Any) -> None:
+    from afa.sim.so101.items import ITEMS, TEXTURES
+
+    for name, (builtin, rgb1, rgb2, _) in TEXTURES.items():
+        spec.add_texture(name=f"tex_{name}", type=mujoco.mjtTexture.mjTEXTURE_CUBE,
+                         builtin=getattr(mujoco.mjtBuiltin, f"mjBUILTIN_{builtin.upper()}"),
+                         rgb1=list(rgb1), rgb2=list(rgb2), width=64, height=64)
+        mat = spec.add_material(name=f"mat_{name}")
+        mat.textures[mujoco.mjtTextureRole.mjTEXROLE_RGB] = f"tex_{name}"
+    for k, item in enumerate(ITEMS):
+        body = world.add_body(name=f"item{k}_{item.name}", pos=[0, 0, HIDDEN_Z])
+        for j, part in enumerate(item.parts):
+            g = body.add_geom(name=f"item{k}_{j}", type=getattr(mujoco.mjtGeom, f"mjGEOM_{part.geom.upper()}"),
+                              size=[*part.size, 0, 0][:3], pos=list(part.pos), rgba=list(part.rgba),
+                              contype=0, conaffinity=0)
+            g.alt.type = mujoco.mjtOrientation.mjORIENTATION_EULER
+            g.alt.euler = list(part.euler)
+            if part.texture:
+                g.material = f"mat_{part.texture}"
+
+
+def _rot(quat: Any) -> np.ndarray:
+    import mujoco
+
+    r = np.zeros(9)
+    mujoco.mju_quat2Mat(r, np.asarray(quat, np.float64))
+    return r.reshape(3, 3)
+
+
+def _split_jaw_hulls(spec: Any) -> None:
+    """Replace each jaw's one convex-hull collision geom by the hulls of slabs across the jaw's length.
+
+    The slabs are cut across the approach axis (the ``gripperframe`` site's x) as the jaws stand at the grasp
+    (the moving jaw turned to ``GRASP_JAW_ANGLE``), in each mesh's own frame.
+    """
+    import mujoco
+
+    from afa.sim.so101.assets import assets_dir, read_stl, slab_hulls
+    from afa.sim.so101.expert import GRASP_JAW_ANGLE
+
+    site = next(x for x in spec.sites if x.name == "gripperframe")
+    approach = _rot(site.quat)[:, 0]  # in the gripper body's frame
+    jaw_body = next(b for b in spec.bodies if b.name == "moving_jaw_so101_v1")
+    c, s = np.cos(GRASP_JAW_ANGLE), np.sin(GRASP_JAW_ANGLE)
+    in_jaw = (_rot(jaw_body.quat) @ np.array([[c, -s, 0], [s, c, 0], [0, 0, 1]])).T @ approach
+    for g in [g for g in spec.geoms if g.group == 3 and g.meshname in JAW_MESHES]:
+        axis = _rot(g.quat).T @ (in_jaw if g.meshname == JAW_MESHES[1] else approach)
+        body, pos, quat, name = g.parent, list(g.pos), list(g.quat), g.meshname
+        v, f = read_stl(assets_dir() / "assets" / f"{name}.stl")
+        g.delete()
+        for k, pts in enumerate(slab_hulls(v, f, axis)):
+            mesh = spec.add_mesh(name=f"{name}_slab{k}", uservert=pts.ravel().tolist())
+            mesh.inertia = mujoco.mjtMeshInertia.mjMESH_INERTIA_CONVEX
+            body.add_geom(name=f"{name}_slab{k}", type=mujoco.mjtGeom.mjGEOM_MESH, meshname=mesh.name, pos=pos,
+                          quat=quat, group=3)
+
+
 def _add_cameras(spec: Any, world: Any) -> None:
     import mujoco
 
-    # top-down, image up = away from the base (+x), image right = -y (the can, at +y, is on the left)
-    world.add_camera(name="top", pos=[0.12, 0.06, 0.62], xyaxes=[0, -1, 0, 1, 0, 0], fovy=58)
+    # the "top" camera, mounted 0.5 m up at the arm's right (-y), looking down ~45 degrees on the middle of the
+    # workspace: the box stays in view under the jaws through the descent (straight down, the gripper hid it)
+    look = np.asarray(TOP_TARGET) - np.asarray(TOP_POS)
+    look /= np.linalg.norm(look)
+    right = np.cross(look, [0.0, 0.0, 1.0])
+    right /= np.linalg.norm(right)
+    q_top = np.zeros(4)
+    mujoco.mju_mat2Quat(q_top, np.column_stack([right, np.cross(right, look), -look]).ravel())
+    world.add_camera(name="top", pos=list(TOP_POS), quat=q_top.tolist(), fovy=TOP_FOVY)
     site = next(s for s in spec.sites if s.name == "gripperframe")
     q_site = np.asarray(site.quat, np.float64)
     r_site = np.zeros(9)
@@ -99,14 +159,20 @@ def build_model(decimated: bool = True) -> Any:
     spec = arm_spec(decimated)
     spec.option.timestep = 0.002
     spec.option.noslip_iterations = 5
-    configure_render(spec)
+    spec.visual.headlight.ambient = [0.35, 0.35, 0.35]
+    spec.visual.headlight.diffuse = [0.3, 0.3, 0.3]
+    spec.visual.quality.shadowsize = 0
+    spec.visual.global_.offwidth, spec.visual.global_.offheight = 640, 480
     for g in spec.geoms:  # the package's jaw_pads option: pads collide like every other geom
         if g.name in ("fixed_jaw_pad", "moving_jaw_pad"):
             g.contype, g.conaffinity = 1, 1
     world = spec.worldbody
-    add_floor_and_key_light(world, 2.0, (0.1, 0.05, 1.5))
+    world.add_geom(name="floor", type=mujoco.mjtGeom.mjGEOM_PLANE, size=[2, 2, 0.1], pos=[0, 0, -0.75],
+                   rgba=[0.3, 0.3, 0.32, 1])
     world.add_geom(name="table", type=mujoco.mjtGeom.mjGEOM_BOX, size=list(_TABLE_HALF),
                    pos=[0.1, 0.05, -_TABLE_HALF[2]], rgba=[0.72, 0.58, 0.42, 1])
+    world.add_light(name="key", pos=[0.1, 0.05, 1.5], dir=[0, 0, -1], diffuse=[0.8, 0.8, 0.8],
+                    castshadow=False, directional=True)
     box = world.add_body(name="box", pos=[0.22, 0, BOX_HALF])
     box.add_freejoint(name="box")
     box.add_geom(name="box", type=mujoco.mjtGeom.mjGEOM_BOX, size=[BOX_HALF] * 3, mass=0.03,
@@ -116,7 +182,7 @@ def build_model(decimated: bool = True) -> Any:
                       solref=list(PAD_SOLREF))
     _split_jaw_hulls(spec)
     _add_can(world, mujoco)
-    add_items(spec, world)
+    _add_items(spec, world, mujoco)
     _add_cameras(spec, world)
     return spec.compile()
 
@@ -143,7 +209,20 @@ def apply_layout(model: Any, data: Any, layout: Layout) -> None:
     """Put the box, the items and the light of ``layout`` into ``model``/``data`` (arm at home, at rest)."""
     import mujoco
 
+    from afa.sim.so101.items import ITEMS
+
     mujoco.mj_resetData(model, data)
-    apply_items_and_light(model, layout)
-    set_free_pose(model, data, "box", (*layout.box_xy, BOX_HALF), layout.box_yaw)
+    for k in range(len(ITEMS)):
+        model.body(f"item{k}_{ITEMS[k].name}").pos[:] = (0, 0, HIDDEN_Z)
+    for p in layout.items:
+        b = model.body(f"item{p.item}_{ITEMS[p.item].name}")
+        b.pos[:] = (p.x, p.y, 0.0)
+        b.quat[:] = (np.cos(p.yaw / 2), 0, 0, np.sin(p.yaw / 2))
+    key = model.light("key")
+    key.dir[:] = layout.light.direction
+    key.diffuse[:] = layout.light.diffuse
+    model.vis.headlight.ambient[:] = layout.light.ambient
+    adr = model.jnt_qposadr[model.joint("box").id]
+    data.qpos[adr : adr + 3] = (*layout.box_xy, BOX_HALF)
+    data.qpos[adr + 3 : adr + 7] = (np.cos(layout.box_yaw / 2), 0, 0, np.sin(layout.box_yaw / 2))
     mujoco.mj_forward(model, data)

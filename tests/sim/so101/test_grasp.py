@@ -79,3 +79,24 @@ def test_aim_error_beyond_the_jaws_fails():
     d = jaw.jaw_dir
     assert run_aimed(sim, lay, (0.0, 0.0), 0.0) == (True, True)
     assert run_aimed(sim, lay, tuple(0.04 * d), 0.0)[1] is False
+
+
+def test_top_camera_keeps_the_box_in_view_at_the_grasp():
+    """The mounted top camera sees >= 350 box pixels at the start and >= 80% of them at the first closing command
+    (straight down, the old view saw 217-253 pixels and 0-16% at the grasp)."""
+    sim = TwinSim(224, 224)
+    try:
+        for rollout in (0, 1, 2):
+            sim.reset(sample_layout("id", 0, rollout))
+            start = int((sim.masks("top") == 2).sum())
+            expert = Expert(sim)
+            for _ in range(40):
+                action = expert.act()
+                if expert.phase is Phase.CLOSE:
+                    break
+                sim.step(action)
+            seen = int((sim.masks("top") == 2).sum())
+            assert start >= 350, f"rollout {rollout}: the box covers only {start} pixels"
+            assert seen >= 0.8 * start, f"rollout {rollout}: {seen} of {start} box pixels visible at the grasp"
+    finally:
+        sim.close()
