@@ -29,6 +29,14 @@ from afa.sim.so101.layout import (
     CAN_XY,
     Layout,
 )
+from afa.sim.tabletop.scene import (
+    HIDDEN_Z,
+    add_floor_and_key_light,
+    add_items,
+    apply_items_and_light,
+    configure_render,
+    set_free_pose,
+)
 
 __all__ = ["CAMERAS", "CAN_SEGMENTS", "HIDDEN_Z", "build_model", "apply_layout", "geom_groups"]
 
@@ -44,7 +52,6 @@ PAD_SOLREF = (0.004, 1.0)
 #: The top camera's mount (m), the point it looks at (the workspace's middle) and its vertical field of view (deg).
 TOP_POS, TOP_TARGET, TOP_FOVY = (0.14, -0.50, 0.50), (0.12, 0.04, 0.0), 42.0
 CAN_SEGMENTS = 16
-HIDDEN_Z = -0.5  # items not in the scene stand under the table
 _TABLE_HALF = (0.45, 0.45, 0.02)
 
 
@@ -60,27 +67,6 @@ def _add_can(world: Any, mujoco: Any) -> None:
                      rgba=grey, friction=[0.8, 0.005, 0.0001])
     can.add_geom(name="can_bottom", type=mujoco.mjtGeom.mjGEOM_CYLINDER, size=[CAN_INNER_RADIUS + CAN_WALL, 0.002, 0],
                  pos=[0, 0, 0.002], rgba=grey)
-
-
-def _add_items(spec: Any, world: Any, mujoco: Any) -> None:
-    from afa.sim.so101.items import ITEMS, TEXTURES
-
-    for name, (builtin, rgb1, rgb2, _) in TEXTURES.items():
-        spec.add_texture(name=f"tex_{name}", type=mujoco.mjtTexture.mjTEXTURE_CUBE,
-                         builtin=getattr(mujoco.mjtBuiltin, f"mjBUILTIN_{builtin.upper()}"),
-                         rgb1=list(rgb1), rgb2=list(rgb2), width=64, height=64)
-        mat = spec.add_material(name=f"mat_{name}")
-        mat.textures[mujoco.mjtTextureRole.mjTEXROLE_RGB] = f"tex_{name}"
-    for k, item in enumerate(ITEMS):
-        body = world.add_body(name=f"item{k}_{item.name}", pos=[0, 0, HIDDEN_Z])
-        for j, part in enumerate(item.parts):
-            g = body.add_geom(name=f"item{k}_{j}", type=getattr(mujoco.mjtGeom, f"mjGEOM_{part.geom.upper()}"),
-                              size=[*part.size, 0, 0][:3], pos=list(part.pos), rgba=list(part.rgba),
-                              contype=0, conaffinity=0)
-            g.alt.type = mujoco.mjtOrientation.mjORIENTATION_EULER
-            g.alt.euler = list(part.euler)
-            if part.texture:
-                g.material = f"mat_{part.texture}"
 
 
 def _rot(quat: Any) -> np.ndarray:
@@ -159,20 +145,14 @@ def build_model(decimated: bool = True) -> Any:
     spec = arm_spec(decimated)
     spec.option.timestep = 0.002
     spec.option.noslip_iterations = 5
-    spec.visual.headlight.ambient = [0.35, 0.35, 0.35]
-    spec.visual.headlight.diffuse = [0.3, 0.3, 0.3]
-    spec.visual.quality.shadowsize = 0
-    spec.visual.global_.offwidth, spec.visual.global_.offheight = 640, 480
+    configure_render(spec)
     for g in spec.geoms:  # the package's jaw_pads option: pads collide like every other geom
         if g.name in ("fixed_jaw_pad", "moving_jaw_pad"):
             g.contype, g.conaffinity = 1, 1
     world = spec.worldbody
-    world.add_geom(name="floor", type=mujoco.mjtGeom.mjGEOM_PLANE, size=[2, 2, 0.1], pos=[0, 0, -0.75],
-                   rgba=[0.3, 0.3, 0.32, 1])
+    add_floor_and_key_light(world, 2.0, (0.1, 0.05, 1.5))
     world.add_geom(name="table", type=mujoco.mjtGeom.mjGEOM_BOX, size=list(_TABLE_HALF),
                    pos=[0.1, 0.05, -_TABLE_HALF[2]], rgba=[0.72, 0.58, 0.42, 1])
-    world.add_light(name="key", pos=[0.1, 0.05, 1.5], dir=[0, 0, -1], diffuse=[0.8, 0.8, 0.8],
-                    castshadow=False, directional=True)
     box = world.add_body(name="box", pos=[0.22, 0, BOX_HALF])
     box.add_freejoint(name="box")
     box.add_geom(name="box", type=mujoco.mjtGeom.mjGEOM_BOX, size=[BOX_HALF] * 3, mass=0.03,
@@ -182,7 +162,7 @@ def build_model(decimated: bool = True) -> Any:
                       solref=list(PAD_SOLREF))
     _split_jaw_hulls(spec)
     _add_can(world, mujoco)
-    _add_items(spec, world, mujoco)
+    add_items(spec, world)
     _add_cameras(spec, world)
     return spec.compile()
 
@@ -209,20 +189,7 @@ def apply_layout(model: Any, data: Any, layout: Layout) -> None:
     """Put the box, the items and the light of ``layout`` into ``model``/``data`` (arm at home, at rest)."""
     import mujoco
 
-    from afa.sim.so101.items import ITEMS
-
     mujoco.mj_resetData(model, data)
-    for k in range(len(ITEMS)):
-        model.body(f"item{k}_{ITEMS[k].name}").pos[:] = (0, 0, HIDDEN_Z)
-    for p in layout.items:
-        b = model.body(f"item{p.item}_{ITEMS[p.item].name}")
-        b.pos[:] = (p.x, p.y, 0.0)
-        b.quat[:] = (np.cos(p.yaw / 2), 0, 0, np.sin(p.yaw / 2))
-    key = model.light("key")
-    key.dir[:] = layout.light.direction
-    key.diffuse[:] = layout.light.diffuse
-    model.vis.headlight.ambient[:] = layout.light.ambient
-    adr = model.jnt_qposadr[model.joint("box").id]
-    data.qpos[adr : adr + 3] = (*layout.box_xy, BOX_HALF)
-    data.qpos[adr + 3 : adr + 7] = (np.cos(layout.box_yaw / 2), 0, 0, np.sin(layout.box_yaw / 2))
+    apply_items_and_light(model, layout)
+    set_free_pose(model, data, "box", (*layout.box_xy, BOX_HALF), layout.box_yaw)
     mujoco.mj_forward(model, data)
