@@ -54,3 +54,22 @@ def test_bad_input_names_the_problem():
         power.paired_power(0.1, 0.0, 5)
     with pytest.raises(ValueError, match="power must be"):
         power.min_detectable_difference(0.2, 5, power=0.01)
+
+
+def test_size_study_tool_reads_the_snapshot_and_prints_the_designs():
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    import pandas as pd
+
+    root = Path(__file__).resolve().parents[2]
+    out = subprocess.run([sys.executable, "tools/size_study.py", "docs/cpu-study", "--designs", "3x5"], cwd=root,
+                         capture_output=True, text=True, check=True).stdout  # fmt: skip
+    df = pd.read_csv(root / "docs/cpu-study/table_success_paired.csv")
+    df = df[(df.domain == "ood") & (df.n_pvrs == 1) & ~df.random_init.astype(bool)]
+    med = np.median([power.sd_from_interval(r.ci_low, r.ci_high, r.n_tasks, r.n_runs) for r in df.itertuples()])
+    assert f"| 3 x 5 | 15 | {100 * power.min_detectable_difference(med, 15):.1f} |" in out
+    bad = subprocess.run([sys.executable, "tools/size_study.py", "docs/cpu-study", "--designs", "3by5"], cwd=root,
+                         capture_output=True, text=True)  # fmt: skip
+    assert bad.returncode == 2 and "TASKSxSEEDS" in bad.stderr
