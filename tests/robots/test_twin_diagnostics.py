@@ -174,7 +174,8 @@ def test_the_ladder_end_to_end_at_tiny_size(tmp_path):
     out = tmp_path / "report"
     rows = run_ladder(root, paths["train"][0], paths["test"][0], paths["train"][1], paths["test"][1],
                       {p: [str(o) for o in outs] for p, outs in policies.items()}, evals, out / "d.md", out / "d.csv",
-                      out / "d.png", cfg, max_steps=3, demo_max_steps=80, n_train_layouts=1, height=48, width=48)
+                      out / "d.png", cfg, max_steps=3, demo_max_steps=80, n_train_layouts=1, height=48, width=48,
+                      n_tolerance=1)
     df = pd.read_csv(out / "d.csv")
     assert len(df) == len(rows) and set(df["rung"]) == {"1 fit", "2 closed loop", "3 state policy", "4 probe",
                                                         "5 sensitivity"}
