@@ -93,17 +93,34 @@ def _type(node: dict) -> str:
     return words
 
 
-def _rows(node: dict, prefix: str, required: set[str]) -> list[str]:
+_UNSET = object()
+
+
+def _lookup(config: dict, key: str):
+    """config.yaml's value of a dotted key ("train.steps"); _UNSET where it sets none (a list's items too)."""
+    node = config
+    for part in key.split("."):
+        if "[]" in part or not isinstance(node, dict) or part not in node:
+            return _UNSET
+        node = node[part]
+    return node
+
+
+def _rows(node: dict, prefix: str, required: set[str], config: dict | None = None) -> list[str]:
     rows = []
     for name, sub in node.get("properties", {}).items():
         key = f"{prefix}{name}"
         default = _code(sub["default"]) if "default" in sub else ("required" if name in required else "none")
-        rows.append(f"| `{key}` | {_cell(_type(sub))} | {_cell(default)} | {_cell(sub.get('description', ''))} |")
+        value = _lookup(config or {}, key)
+        nested = isinstance(value, dict) and "properties" in sub
+        ours = "" if value is _UNSET or nested else ("same" if _code(value) == default else _code(value))
+        rows.append(f"| `{key}` | {_cell(_type(sub))} | {_cell(default)} | {_cell(ours)} | "
+                    f"{_cell(sub.get('description', ''))} |")  # fmt: skip
         if "properties" in sub:
-            rows += _rows(sub, key + ".", set(sub.get("required", [])))
+            rows += _rows(sub, key + ".", set(sub.get("required", [])), config)
         items = sub.get("items")
         if isinstance(items, dict) and items.get("type") == "object":
-            rows += _rows(items, key + "[].", set(items.get("required", [])))
+            rows += _rows(items, key + "[].", set(items.get("required", [])), config)
     return rows
 
 
@@ -112,20 +129,24 @@ def _nested(node: dict) -> bool:
     return "properties" in node or (isinstance(node.get("items"), dict) and "properties" in node["items"])
 
 
-def config_part(schema: dict) -> str:
-    """The configuration reference: the top-level scalars and lists in one table, then one table per section."""
-    head = "| key | type | default | description |\n|---|---|---|---|"
+def config_part(schema: dict, config: dict) -> str:
+    """The configuration reference: the top-level scalars and lists in one table, then one table per section;
+    beside the schema's default, config.yaml's value ("same" where equal, blank where it sets none)."""
+    head = "| key | type | schema default | `config.yaml` | description |\n|---|---|---|---|---|"
     required = set(schema.get("required", []))
     props = schema["properties"]
-    out = [f"The schema's own description: {_cell(schema['description'])}", "", "### Top-level keys", "", head]
-    out += _rows({"properties": {k: v for k, v in props.items() if not _nested(v)}}, "", required)
+    out = [f"The schema's own description: {_cell(schema['description'])}", "",
+           "The schema's default is what a config that leaves a key out gets; the `config.yaml` column is the "
+           "default run's own value (\"same\" where it equals the schema's, blank where it sets none).", "",
+           "### Top-level keys", "", head]  # fmt: skip
+    out += _rows({"properties": {k: v for k, v in props.items() if not _nested(v)}}, "", required, config)
     for name, node in props.items():
         if _nested(node):
             kind = " A list of entries, each with the keys below." if "items" in node else ""
             out += ["", f"### `{name}`", "", _cell(node.get("description", "")) + kind, "", head]
-            out += _rows(node, f"{name}.", set(node.get("required", [])))
+            out += _rows(node, f"{name}.", set(node.get("required", [])), config)
             if isinstance(node.get("items"), dict):
-                out += _rows(node["items"], f"{name}[].", set(node["items"].get("required", [])))
+                out += _rows(node["items"], f"{name}[].", set(node["items"].get("required", [])), config)
     return "\n".join(out).rstrip() + "\n"
 
 
@@ -146,7 +167,7 @@ def _load(path: Path) -> dict:
 
 
 PARTS: dict[str, tuple[Path, Callable[[], str]]] = {
-    "config": (ROOT / "docs" / "configuration.md", lambda: config_part(_load(SCHEMA))),
+    "config": (ROOT / "docs" / "configuration.md", lambda: config_part(_load(SCHEMA), _load(ROOT / "config.yaml"))),
     "weights": (ROOT / "docs" / "parts" / "pvrs.md", lambda: weights_part(_load(MANIFEST))),
     "readme-hero": (ROOT / "README.md", hero),
     "readme-results": (ROOT / "README.md", readme_results),
