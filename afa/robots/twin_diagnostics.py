@@ -304,8 +304,7 @@ def run_ladder(dataset_root: str | os.PathLike, demos_path: str | os.PathLike, t
 
     from afa.io import demos as demos_file
     from afa.io import features as features_file
-    from afa.sim.so101 import TwinSim, sample_layout
-    from afa.sim.so101.expert import aim_tolerance
+    from afa.sim.so101 import SETTLE_STEPS, TwinSim, aim_tolerance, sample_layout
 
     t0 = time.perf_counter()
     root, rows = Path(dataset_root), _Rows()
@@ -333,7 +332,7 @@ def run_ladder(dataset_root: str | os.PathLike, demos_path: str | os.PathLike, t
                       width)  # fmt: skip
     _rung_probe(rows, demos, train_layouts, feats, pooled, _box_visible(root, train_eps, demos["episode"], demos["step"])
                 if (root / "afa_masks.h5").is_file() else None)  # fmt: skip
-    for c in aim_tolerance(n_tolerance, max_steps=demo_max_steps, sim=sim) if n_tolerance else []:
+    for c in aim_tolerance(n_tolerance, SETTLE_STEPS, max_steps=demo_max_steps, sim=sim) if n_tolerance else []:
         rows.add("0 grasp tolerance", f"expert {c['mm']:g} mm, {c['deg']:g} deg off", "placed (%)",
                  100 * c["placed"] / c["n"], c["n"], f"lifted {c['lifted']}; held-out layouts of seed 0")
     sim.close()

@@ -11,7 +11,7 @@ simulator base, items, light, recorder), which ``record`` calls. The robot inter
 
 from afa.sim.so101.assets import JOINTS
 from afa.sim.so101.env import FPS, HOME_DEG, MASK_LABELS, TwinSim, score_of
-from afa.sim.so101.expert import Expert
+from afa.sim.so101.expert import Expert, aim_tolerance
 from afa.sim.so101.layout import DOMAINS, Layout, sample_layout
 from afa.sim.so101.record import PAPER_TABLE_II, TASK, WORLD, expert_success, record_demos, run_expert
 from afa.sim.so101.scene import CAMERAS
@@ -23,4 +23,4 @@ SETTLE_STEPS = WORLD.settle_steps
 
 __all__ = ["JOINTS", "FPS", "HOME_DEG", "TwinSim", "score_of", "DOMAINS", "Layout", "sample_layout", "CAMERA_KEYS",
            "VIEWS", "DEMO_SEED", "TASK", "expert_success", "record_demos", "run_expert", "CAMERAS", "Expert",
-           "SETTLE_STEPS", "WORLD", "PAPER_TABLE_II", "MASK_LABELS"]
+           "SETTLE_STEPS", "WORLD", "PAPER_TABLE_II", "MASK_LABELS", "aim_tolerance"]

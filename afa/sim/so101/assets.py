@@ -18,13 +18,16 @@ from pathlib import Path
 import numpy as np
 
 __all__ = ["JOINTS", "ARM_JOINTS", "CLUSTER_CELL", "SLAB_WIDTH", "assets_dir", "read_stl", "decimate", "write_stl",
-           "visual_dir", "write_visual_meshes", "arm_spec", "slab_hulls"]
+           "visual_dir", "write_visual_meshes", "arm_spec", "slab_hulls",
+           "GRASP_JAW_ANGLE"]
 
 #: The follower's motors in LeRobot's order (``so101_follower``: ``{joint}.pos`` features).
 JOINTS: tuple[str, ...] = ("shoulder_pan", "shoulder_lift", "elbow_flex", "wrist_flex", "wrist_roll", "gripper")
 ARM_JOINTS: tuple[str, ...] = JOINTS[:5]
 #: Edge of the vertex-clustering cells of the visual meshes (m): 322,564 faces become ~15,000.
 CLUSTER_CELL = 0.003
+#: The gripper joint's angle (rad) at which the pads stand parallel, 40 mm apart (the package's model).
+GRASP_JAW_ANGLE = 0.46
 #: Thickness of the slabs (m) a jaw's collision mesh is cut into along its length (``slab_hulls``).
 SLAB_WIDTH = 0.004
 

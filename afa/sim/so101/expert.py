@@ -19,12 +19,12 @@ from typing import Any
 
 import numpy as np
 
+from afa.sim.so101.assets import GRASP_JAW_ANGLE
 from afa.sim.so101.layout import BOX_HALF, CAN_HEIGHT, CAN_XY
 
 __all__ = ["Phase", "Expert", "solve_ik", "grasp_point", "gravity_feedforward", "GRASP_JAW_ANGLE", "centre_offset",
            "pad_faces", "run_aimed", "aim_tolerance", "TOLERANCE_MM", "TOLERANCE_DEG"]
 
-GRASP_JAW_ANGLE = 0.46  # rad: the pads parallel, 40 mm apart (the package's model)
 OPEN_DEG, CLOSED_DEG = 60.0, 0.0  # gripper command, follower units (0-100)
 HOVER = 0.045  # grasp point above the box centre while hovering (m)
 CARRY_Z = CAN_HEIGHT + BOX_HALF + 0.015  # grasp point height while carrying: the box clears the rim
@@ -301,13 +301,14 @@ def run_aimed(sim: Any, layout: Any, aim_error: tuple[float, float], yaw_error: 
     return bool(sim.lifted), bool(sim.placed())
 
 
-def aim_tolerance(n_layouts: int, seed: int = 0, mm: Sequence[float] = TOLERANCE_MM,
+def aim_tolerance(n_layouts: int, settle_steps: int, seed: int = 0, mm: Sequence[float] = TOLERANCE_MM,
                   deg: Sequence[float] = TOLERANCE_DEG, max_steps: int = 80, sim: Any = None) -> list[dict[str, Any]]:
     """The expert aiming off on ``n_layouts`` in-domain layouts of ``seed`` per (mm, deg) cell: (mm, deg, n,
     lifted, placed). Layout r's error direction and yaw sign are drawn once (seeded by (seed, r)) and scaled per
     cell, so the cells differ only in size."""
     from afa.core.utils import stable_hash
-    from afa.sim.so101 import SETTLE_STEPS, TwinSim, sample_layout
+    from afa.sim.so101.env import TwinSim
+    from afa.sim.so101.layout import sample_layout
 
     sim = sim or TwinSim()
     draws = [np.random.default_rng(stable_hash("twin-tolerance", seed, r)).uniform(0, 1, 2) for r in range(n_layouts)]
@@ -316,7 +317,7 @@ def aim_tolerance(n_layouts: int, seed: int = 0, mm: Sequence[float] = TOLERANCE
         for e_deg in deg:
             res = [run_aimed(sim, sample_layout("id", seed, r), tuple(e_mm / 1000 * np.array([np.cos(2 * np.pi * a),
                              np.sin(2 * np.pi * a)])), np.deg2rad(e_deg) * (1 if b < 0.5 else -1), max_steps,
-                             SETTLE_STEPS) for r, (a, b) in enumerate(draws)]  # fmt: skip
+                             settle_steps) for r, (a, b) in enumerate(draws)]  # fmt: skip
             out.append({"mm": e_mm, "deg": e_deg, "n": n_layouts, "lifted": sum(x for x, _ in res),
                         "placed": sum(y for _, y in res)})
     return out

@@ -85,8 +85,7 @@ def _split_jaw_hulls(spec: Any) -> None:
     """
     import mujoco
 
-    from afa.sim.so101.assets import assets_dir, read_stl, slab_hulls
-    from afa.sim.so101.expert import GRASP_JAW_ANGLE
+    from afa.sim.so101.assets import GRASP_JAW_ANGLE, assets_dir, read_stl, slab_hulls
 
     site = next(x for x in spec.sites if x.name == "gripperframe")
     approach = _rot(site.quat)[:, 0]  # in the gripper body's frame
