@@ -12,7 +12,12 @@ process:
                matrix-multiply rate (a 1024^3 float32 matmul, one thread)
   top ops      the three ATen ops with the most self time in the reference step (torch.profiler)
 
-Usage: python bench/bench_train_floor.py [--steps 30] [--frames 700] [--poolings global,ss,tl,afa]
+``--einsum`` adds the row ``afa-einsum``: AFA written as before issue 41 (three einsums, autograd's backward),
+the before of its kernels; ``--repeats N`` times every row N times, alternating the rows, and keeps the fastest
+(on a loaded machine the rows' ratios are then comparable; their absolute milliseconds are not).
+
+Usage: python bench/bench_train_floor.py [--steps 30] [--frames 700] [--poolings global,ss,tl,afa] [--einsum]
+       [--repeats 1]
 
 Prints a markdown table; the ratio columns are the ones to keep (bench/README.md). Not a timed test.
 """
@@ -46,6 +51,18 @@ PARAMS = yaml.safe_load((Path(__file__).resolve().parents[1] / "config.yaml").re
 PARAMS["global"] = {}
 
 
+def _afa_einsum_pool(self, tokens, global_feat):
+    """AttentiveFeatureAggregation.pool before issue 41 (commit 02369cb), copied: the before of its kernels."""
+    nh, d, c = self.num_heads, self.head_dim, self.in_features
+    q = self.query.view(nh, d)
+    u = torch.einsum("hd,hdc->hc", q, self.key.weight.view(nh, d, c))
+    qb = (q * self.key.bias.view(nh, d)).sum(-1)
+    attn = torch.softmax((torch.einsum("...lc,hc->...hl", tokens, u) + qb[:, None]) * self.scale, dim=-1)
+    pooled = torch.einsum("...hl,...lc->...hc", attn, tokens)
+    out = torch.einsum("...hc,hdc->...hd", pooled, self.value.weight.view(nh, d, c)) + self.value.bias.view(nh, d)
+    return out.flatten(-2), attn
+
+
 def matmul_rate(n: int = 1024, reps: int = 5) -> float:
     a, b = torch.randn(n, n), torch.randn(n, n)
     a @ b
@@ -63,18 +80,26 @@ def per_step(fn, steps: int) -> float:
     return (time.perf_counter() - t) / steps
 
 
-def measure(data: TrainData, pooling: str, cfg: TrainConfig, idx: torch.Tensor, steps: int, rate: float) -> str:
+def _policies(data: TrainData, row: str, cfg: TrainConfig, frames: np.ndarray) -> list:
+    pooling = row.removesuffix("-einsum")
+    pols = _init_policies(data, pooling, PARAMS[pooling], [0], cfg, frames, torch.device("cpu"), "none")
+    if row.endswith("-einsum"):  # this instance only: the before of the kernels
+        pols[0].pooling.pool = _afa_einsum_pool.__get__(pols[0].pooling)
+    return pols
+
+
+def measure(data: TrainData, row: str, cfg: TrainConfig, idx: torch.Tensor, steps: int, rate: float) -> tuple:
     """One table row: the afa loop, the plain reference, the gather, the FLOP floor and the top ops."""
     from torch.profiler import ProfilerActivity, profile
     from torch.utils.flop_counter import FlopCounterMode
 
     frames = np.arange(len(data.actions))
-    pols = _init_policies(data, pooling, PARAMS[pooling], [0], cfg, frames, torch.device("cpu"), "none")
+    pols = _policies(data, row, cfg, frames)
     inputs = _Inputs(data, pols[0].pooling.uses_tokens, torch.device("cpu"), pols[0])
     strategy = make_strategy(pols, 1e-3, 0.0, False)
     t_loop = per_step(lambda s: strategy.step([inputs.gather(idx[s])], 1e-3), steps)
     t_gather = per_step(lambda s: inputs.gather(idx[s]), steps)
-    policy = _init_policies(data, pooling, PARAMS[pooling], [0], cfg, frames, torch.device("cpu"), "none")[0]
+    policy = _policies(data, row, cfg, frames)[0]
     opt = torch.optim.Adam(policy.parameters(), lr=1e-3)
     batches = [inputs.gather(idx[s]) for s in range(steps + 1)]
 
@@ -95,9 +120,14 @@ def measure(data: TrainData, pooling: str, cfg: TrainConfig, idx: torch.Tensor, 
     ops = sorted(prof.key_averages(), key=lambda e: -e.self_cpu_time_total)
     total = sum(e.self_cpu_time_total for e in ops)
     top = ", ".join(f"{e.key.removeprefix('aten::')} {e.self_cpu_time_total / total:.0%}" for e in ops[:3])
+    return t_loop, t_ref, t_gather, flops, top
+
+
+def row_text(data: TrainData, row: str, best: tuple, rate: float) -> str:
+    t_loop, t_ref, t_gather, flops, top = best
     floor = flops / rate
     c, grid = data.global_feat.shape[1], data.grid
-    return (f"| C={c} L={grid[0] * grid[1]} | {pooling} | {t_loop * 1e3:.1f} | {t_ref * 1e3:.1f} | {t_loop / t_ref:.2f} | "
+    return (f"| C={c} L={grid[0] * grid[1]} | {row} | {t_loop * 1e3:.1f} | {t_ref * 1e3:.1f} | {t_loop / t_ref:.2f} | "
             f"{t_gather * 1e3:.1f} | {flops / 1e9:.2f} | {floor * 1e3:.1f} | {t_ref / floor:.1f} | {top} |")  # fmt: skip
 
 
@@ -106,8 +136,11 @@ def main() -> None:
     ap.add_argument("--steps", type=int, default=30)
     ap.add_argument("--frames", type=int, default=700)
     ap.add_argument("--poolings", default="global,ss,tl,afa")
+    ap.add_argument("--einsum", action="store_true", help="add the row afa-einsum (AFA before issue 41)")
+    ap.add_argument("--repeats", type=int, default=1, help="time every row this often, alternating; keep the best")
     args = ap.parse_args()
-    rate = matmul_rate()
+    rows = args.poolings.split(",") + (["afa-einsum"] if args.einsum else [])
+    rate = max(matmul_rate() for _ in range(args.repeats))
     print(f"torch {torch.__version__}, 1 thread, batch 128, MLP 3 x 256; matmul rate {rate / 1e9:.1f} GFLOP/s")
     print("| tokens | pooling | afa loop ms/step | reference ms/step | loop / reference | gather ms | "
           "GFLOP/step | FLOP floor ms | reference / floor | top ops (share of reference) |")
@@ -116,8 +149,13 @@ def main() -> None:
     for c, grid in SIZES.values():
         data = in_memory(c, grid, args.frames)
         idx = torch.randint(args.frames, (args.steps + 1, 128), generator=torch.Generator().manual_seed(1))
-        for pooling in args.poolings.split(","):
-            print(measure(data, pooling, cfg, idx, args.steps, rate), flush=True)
+        best: dict[str, tuple] = {}
+        for _ in range(args.repeats):
+            for row in rows:
+                m = measure(data, row, cfg, idx, args.steps, rate)
+                best[row] = m if row not in best or m[1] < best[row][1] else best[row]
+        for row in rows:
+            print(row_text(data, row, best[row], rate), flush=True)
 
 
 if __name__ == "__main__":

@@ -16,6 +16,15 @@ exact identities, which avoid projecting every token (L x C x C multiply-adds) a
 L x C x heads; tests check it against attention written out by hand and against
 ``scaled_dot_product_attention``. The attention weights are always materialised (B, heads, L),
 because the attention metrics need them (fused kernels return none).
+
+Kernels: the two products with the tokens (the logits F (q W_K)^T and the pooled sum a^T F) have one side
+as thin as the number of heads (3 for ViT-Ti), where a matrix-multiply kernel runs far below its rate.
+``_QueryPool`` is the forward and backward written out with the shapes that run fastest on a CPU
+(bench/README.md, "Training against its floor"): the logits as one (B L, C) x (C, heads) product, the
+pooled sum and the attention gradient as per-sample products with the tokens row-major, and the gradient of
+q W_K as per-sample products summed over the batch (autograd's own choice, one (C, B L) x (B L, heads)
+product over the transposed tokens, ran several times slower). The same maths as the einsum formulation it
+replaced, to float32 rounding (tested against it, values and gradients, at both default token maps).
 """
 
 from __future__ import annotations
@@ -67,20 +76,73 @@ class AttentiveFeatureAggregation(Pooling):
     def extra_kwargs(self) -> dict[str, Any]:
         return {"head_dim": self.head_dim, "num_heads": self.num_heads, "query_init_std": self.query_init_std}
 
-    def attention(self, tokens: torch.Tensor) -> torch.Tensor:
-        """Softmax attention of the query over the tokens: (B, heads, L), rows sum to 1."""
+    def _key_query(self) -> tuple[torch.Tensor, torch.Tensor]:
+        """(q W_K per head (heads, C), q . b_K per head (heads,)), each scaled by 1/sqrt(head_dim)."""
         nh, d, c = self.num_heads, self.head_dim, self.in_features
         q = self.query.view(nh, d)
-        u = torch.einsum("hd,hdc->hc", q, self.key.weight.view(nh, d, c))  # q W_K per head: (heads, C)
-        qb = (q * self.key.bias.view(nh, d)).sum(-1)  # q . b_K: (heads,) (constant over tokens)
-        logits = (torch.einsum("...lc,hc->...hl", tokens, u) + qb[:, None]) * self.scale
-        return torch.softmax(logits, dim=-1)
+        u = torch.einsum("hd,hdc->hc", q, self.key.weight.view(nh, d, c))
+        qb = (q * self.key.bias.view(nh, d)).sum(-1)  # constant over tokens
+        return u * self.scale, qb * self.scale
+
+    def _attend(self, tokens: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        """(pooled sum_l a_l F_l (..., heads, C), attention (..., heads, L)) for tokens (..., L, C)."""
+        if tokens.dim() < 2:
+            raise ValueError(f"pooling 'afa' needs tokens (..., L, C), got shape {tuple(tokens.shape)}")
+        lead, (n_tok, c) = tokens.shape[:-2], tokens.shape[-2:]
+        u, qb = self._key_query()
+        pooled, attn = _QueryPool.apply(tokens.reshape(-1, n_tok, c), u, qb)
+        return pooled.view(*lead, *pooled.shape[1:]), attn.view(*lead, *attn.shape[1:])
+
+    def attention(self, tokens: torch.Tensor) -> torch.Tensor:
+        """Softmax attention of the query over the tokens: (B, heads, L), rows sum to 1."""
+        return self._attend(tokens)[1]
 
     def pool(self, tokens: torch.Tensor | None, global_feat: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
         if tokens is None:
             raise ValueError("pooling 'afa' needs the local tokens")
         nh, d, c = self.num_heads, self.head_dim, self.in_features
-        attn = self.attention(tokens)  # (B, heads, L)
-        pooled = torch.einsum("...hl,...lc->...hc", attn, tokens)  # sum_l a_l F_l per head: (B, heads, C)
+        pooled, attn = self._attend(tokens)  # (B, heads, C), (B, heads, L)
         out = torch.einsum("...hc,hdc->...hd", pooled, self.value.weight.view(nh, d, c)) + self.value.bias.view(nh, d)
         return out.flatten(-2), attn  # (B, heads * head_dim), (B, heads, L)
+
+
+class _QueryPool(torch.autograd.Function):
+    """softmax_l(F u^T + qb) per head and the pooled sum a^T F, with a hand-written backward (module docstring).
+
+    tokens (B, L, C) are frozen PVR features in training (their gradient is computed only when asked for);
+    u (heads, C) and qb (heads,) are already scaled.
+    Returns (pooled (B, heads, C), attention (B, heads, L)).
+    """
+
+    generate_vmap_rule = True  # the seeds stacked with torch.func.vmap (afa.policy.seeds.StackedSeeds)
+
+    @staticmethod
+    def forward(tokens: torch.Tensor, u: torch.Tensor, qb: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        b, n_tok, c = tokens.shape
+        logits = torch.addmm(qb, tokens.reshape(b * n_tok, c), u.t()).view(b, n_tok, -1)  # (B, L, heads)
+        attn = torch.softmax(logits, dim=1)
+        pooled = torch.bmm(attn.transpose(1, 2), tokens)  # (B, heads, C)
+        return pooled, attn.transpose(1, 2).contiguous()
+
+    @staticmethod
+    def setup_context(ctx: Any, inputs: tuple[torch.Tensor, ...], output: tuple[torch.Tensor, torch.Tensor]) -> None:
+        ctx.save_for_backward(inputs[0], inputs[1], output[1])
+        ctx.set_materialize_grads(False)  # training reads only the pooled output: no zero gradient of the weights
+
+    @staticmethod
+    def backward(ctx: Any, g_pooled: torch.Tensor | None, g_attn: torch.Tensor | None) -> tuple[Any, Any, Any]:
+        tokens, u, attn = ctx.saved_tensors  # (B, L, C), (heads, C), (B, heads, L)
+        g = g_attn  # dLoss/da: (B, heads, L)
+        if g_pooled is not None:
+            g_a = torch.bmm(tokens, g_pooled.transpose(1, 2)).transpose(1, 2)  # through the pooled sum
+            g = g_a if g is None else g + g_a
+        if g is None:
+            return None, None, None
+        g_logits = attn * (g - (attn * g).sum(-1, keepdim=True))  # the softmax's backward
+        g_u = torch.bmm(g_logits, tokens).sum(0)  # (heads, C)
+        g_tokens = None
+        if ctx.needs_input_grad[0]:
+            g_tokens = torch.matmul(g_logits.transpose(1, 2), u)  # through the logits: (B, L, C)
+            if g_pooled is not None:
+                g_tokens = g_tokens + torch.bmm(attn.transpose(1, 2), g_pooled)  # through the pooled sum
+        return g_tokens, g_u, g_logits.sum((0, 2))
