@@ -31,9 +31,10 @@ FPS = 10
 CONTROL_DT = 1.0 / FPS
 LIFT_HEIGHT = 0.03
 #: Start pose (LeRobot units): the arm drawn in towards its base, the grasp point 13 cm out and 9 cm above the
-#: table, pointing down, jaws open. From it the top camera sees the whole box in every layout (209-232 of its
-#: pixels over 20 layouts; the earlier start, panned 8 degrees with the grasp point 17 cm out, covered up to
-#: three quarters of it: 58 pixels in the worst layout). ``twin_diagnostics`` measures what this changes.
+#: table, pointing down, jaws open. The top camera (at the arm's right, looking ~45 degrees down) sees the box
+#: at this pose in every layout: 260-669 of its 224 x 224 pixels over the 20 in-domain layouts of seed 0
+#: (``(masks("top") == 2).sum()`` after ``reset``, measured at 8a4ea56). ``twin_diagnostics`` measures what
+#: the pose changes.
 HOME_DEG: tuple[float, ...] = (0.0, -60.0, 45.0, 95.0, 100.0, 60.0)
 #: Mask labels, as the demos' (``afa.io.demos.MASK_LABELS``) with the task's objects split:
 #: ``masks`` uses {0 scene, 1 robot, 2 object (box and can)}; ``masks_fine`` {.., 2 box, 3 can, 4 distractor}.
