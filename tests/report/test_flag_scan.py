@@ -64,7 +64,7 @@ def _readme_cpu_study() -> str:
 
 def test_statistics_page_flags_every_cpu_study_interval():
     page = (ROOT / "docs" / "statistics.md").read_text()
-    assert INTERVAL.search(page) and unflagged(page) == []
+    assert unflagged(page) == []  # its CPU-study numbers moved to docs/results/cpu-study.md (generated)
 
 
 def test_readme_cpu_study_flags_every_interval():
