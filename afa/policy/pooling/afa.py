@@ -17,14 +17,15 @@ L x C x heads; tests check it against attention written out by hand and against
 ``scaled_dot_product_attention``. The attention weights are always materialised (B, heads, L),
 because the attention metrics need them (fused kernels return none).
 
-Kernels: the two products with the tokens (the logits F (q W_K)^T and the pooled sum a^T F) have one side
-as thin as the number of heads (3 for ViT-Ti), where a matrix-multiply kernel runs far below its rate.
-``_QueryPool`` is the forward and backward written out with the shapes that run fastest on a CPU
-(bench/README.md, "Training against its floor"): the logits as one (B L, C) x (C, heads) product, the
-pooled sum and the attention gradient as per-sample products with the tokens row-major, and the gradient of
-q W_K as per-sample products summed over the batch (autograd's own choice, one (C, B L) x (B L, heads)
-product over the transposed tokens, ran several times slower). The same maths as the einsum formulation it
-replaced, to float32 rounding (tested against it, values and gradients, at both default token maps).
+Kernels: the four products with the tokens (the logits F (q W_K)^T, the pooled sum a^T F and their two
+gradients) have one side as thin as the number of heads (3 for ViT-Ti), where a matrix-multiply kernel runs
+far below its rate. ``_QueryPool`` is the forward and backward written out with shapes picked by measurement
+(bench/README.md, "Training against its floor"); with few heads: the logits one (B L, C) x (C, heads)
+product, the pooled sum and the attention gradient per-sample products with the tokens row-major, and the
+gradient of q W_K per-sample products summed over the batch (autograd's choice for the einsum formulation,
+one (C, B L) x (B L, heads) product over the transposed tokens, took half of ViT-Ti's step). The same maths
+as the einsum formulation it replaced, to float32 rounding (tested against it, values and gradients, at both
+default token maps).
 """
 
 from __future__ import annotations
@@ -106,6 +107,12 @@ class AttentiveFeatureAggregation(Pooling):
         return out.flatten(-2), attn  # (B, heads * head_dim), (B, heads, L)
 
 
+WIDE_HEADS = 8
+"""From this many heads on, the products run with the heads as the rows of one matrix ((heads, B L) logits);
+below it, with the tokens as the rows ((B L, heads) logits). Each was the faster on this project's 2-core CPU
+at the default run's maps (3 heads: ViT-Ti; 20: EfficientNet-Lite0; bench/README.md). Both are the same maths."""
+
+
 class _QueryPool(torch.autograd.Function):
     """softmax_l(F u^T + qb) per head and the pooled sum a^T F, with a hand-written backward (module docstring).
 
@@ -119,10 +126,13 @@ class _QueryPool(torch.autograd.Function):
     @staticmethod
     def forward(tokens: torch.Tensor, u: torch.Tensor, qb: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
         b, n_tok, c = tokens.shape
-        logits = torch.addmm(qb, tokens.reshape(b * n_tok, c), u.t()).view(b, n_tok, -1)  # (B, L, heads)
-        attn = torch.softmax(logits, dim=1)
-        pooled = torch.bmm(attn.transpose(1, 2), tokens)  # (B, heads, C)
-        return pooled, attn.transpose(1, 2).contiguous()
+        flat, nh = tokens.reshape(b * n_tok, c), u.shape[0]
+        if nh < WIDE_HEADS:  # (B L, C) x (C, heads), then (B, heads, L) as a view
+            logits = torch.addmm(qb, flat, u.t()).view(b, n_tok, nh).transpose(1, 2)
+        else:  # (heads, C) x (C, B L), then (B, heads, L) as a view
+            logits = torch.addmm(qb[:, None], u, flat.t()).view(nh, b, n_tok).transpose(0, 1)
+        attn = torch.softmax(logits, dim=-1).contiguous()  # (B, heads, L)
+        return torch.bmm(attn, tokens), attn  # pooled (B, heads, C)
 
     @staticmethod
     def setup_context(ctx: Any, inputs: tuple[torch.Tensor, ...], output: tuple[torch.Tensor, torch.Tensor]) -> None:
@@ -133,13 +143,20 @@ class _QueryPool(torch.autograd.Function):
     def backward(ctx: Any, g_pooled: torch.Tensor | None, g_attn: torch.Tensor | None) -> tuple[Any, Any, Any]:
         tokens, u, attn = ctx.saved_tensors  # (B, L, C), (heads, C), (B, heads, L)
         g = g_attn  # dLoss/da: (B, heads, L)
-        if g_pooled is not None:
-            g_a = torch.bmm(tokens, g_pooled.transpose(1, 2)).transpose(1, 2)  # through the pooled sum
+        nh = attn.shape[1]
+        if g_pooled is not None:  # through the pooled sum
+            if nh < WIDE_HEADS:
+                g_a = torch.bmm(tokens, g_pooled.transpose(1, 2)).transpose(1, 2)
+            else:
+                g_a = torch.bmm(g_pooled, tokens.transpose(1, 2))
             g = g_a if g is None else g + g_a
         if g is None:
             return None, None, None
         g_logits = attn * (g - (attn * g).sum(-1, keepdim=True))  # the softmax's backward
-        g_u = torch.bmm(g_logits, tokens).sum(0)  # (heads, C)
+        if nh < WIDE_HEADS:
+            g_u = torch.bmm(g_logits, tokens).sum(0)  # (heads, C)
+        else:
+            g_u = g_logits.transpose(0, 1).reshape(nh, -1) @ tokens.reshape(-1, tokens.shape[-1])
         g_tokens = None
         if ctx.needs_input_grad[0]:
             g_tokens = torch.matmul(g_logits.transpose(1, 2), u)  # through the logits: (B, L, C)
