@@ -105,6 +105,8 @@ plugins:
   - search
   - mkdocstrings:
       default_handler: python
+      # One template overridden: a package's re-exports are documented once, where they are defined.
+      custom_templates: tools/mkdocs_templates
       handlers:
         python:
           paths: ["."]

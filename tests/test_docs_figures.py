@@ -152,3 +152,39 @@ def test_a_browser_loads_every_image_of_every_built_page(site):
 class _QuietHandler(http.server.SimpleHTTPRequestHandler):
     def log_message(self, *args) -> None:  # the test's output is its assertions, not a request log
         pass
+
+
+def _module_file(dotted: str) -> Path | None:
+    base = ROOT.joinpath(*dotted.split("."))
+    for path in (base / "__init__.py", base.with_suffix(".py")):
+        if path.is_file():
+            return path
+    return None
+
+
+def _imported_names(path: Path) -> set[str]:
+    """Names a module imports rather than defines (its re-exports, where it is a package's __init__)."""
+    import ast
+
+    tree = ast.parse(path.read_text())
+    return {(a.asname or a.name).split(".")[0] for node in ast.walk(tree)
+            if isinstance(node, (ast.Import, ast.ImportFrom)) for a in node.names}  # fmt: skip
+
+
+def test_api_pages_document_each_object_once_where_it_is_defined(site):
+    """No heading of the API pages is a re-export (a name a module imports, read from its source with ast):
+    a package's public face is documented once, in the module that defines each object
+    (tools/mkdocs_templates/)."""
+    reexports, headings = [], 0
+    for page in sorted((site / "api").glob("*/index.html")):
+        for ident in re.findall(r'<h[2-6] id="(afa\.[\w.]+)"', page.read_text()):
+            headings += 1
+            parts = ident.split(".")
+            for i in range(len(parts) - 1, 0, -1):  # the longest prefix that is a module of afa/
+                module = _module_file(".".join(parts[:i]))
+                if module is not None:
+                    if _module_file(".".join(parts[: i + 1])) is None and parts[i] in _imported_names(module):
+                        reexports.append(ident)
+                    break
+    assert headings > 200, f"only {headings} headings on the API pages"
+    assert not reexports, f"re-exports documented beside their definitions: {reexports[:20]}"
