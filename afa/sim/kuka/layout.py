@@ -26,20 +26,8 @@ from typing import Any
 import numpy as np
 
 from afa.core.utils import stable_hash
-from afa.sim.tabletop.layout import (
-    CLEARANCE,
-    DOMAINS,
-    MAX_DISTRACTORS,
-    N_CANDIDATES,
-    Light,
-    PlacedItem,
-    check_domain,
-    check_scene_index,
-    clear_of_placed,
-    distractors_and_light,
-    place_items,
-    segment_distance,
-)
+from afa.sim.tabletop import layout as kit
+from afa.sim.tabletop.layout import CLEARANCE, DOMAINS, MAX_DISTRACTORS, Light, PlacedItem
 
 __all__ = ["DOMAINS", "BLOCK_HALF", "TARGET", "START_RADIUS", "START_BEARING_DEG", "START_YAW_DEG", "POS_TOL",
            "YAW_TOL_DEG", "MAX_DISTRACTORS", "CLEARANCE", "Light", "PlacedItem", "Layout", "sample_layout",
@@ -54,9 +42,8 @@ START_BEARING_DEG = (-35.0, 35.0)
 START_YAW_DEG = 45.0
 POS_TOL = 0.02
 YAW_TOL_DEG = 10.0
-#: Where items may stand: a box of the table in the cameras' view, around the workspace.
-ITEM_X = (0.30, 0.90)
-ITEM_Y = (-0.42, 0.42)
+#: Where items may stand: a box of the table in the cameras' view, around the workspace ((x0, x1), (y0, y1)).
+ITEM_AREA = ((0.30, 0.90), (-0.42, 0.42))
 BASE_RADIUS = 0.15
 
 
@@ -96,7 +83,7 @@ def corridor_distance(p: np.ndarray, start_xy: np.ndarray) -> np.ndarray:
     The block sweeps the first; the arm's links lie over the other two.
     """
     base, goal = np.zeros(2), np.asarray(TARGET[:2])
-    return segment_distance(p, ((start_xy, goal), (base, start_xy), (base, goal)))
+    return kit.segment_distance(p, ((start_xy, goal), (base, start_xy), (base, goal)))
 
 
 def check_clear(xy: np.ndarray, radius: float, start_xy: np.ndarray, placed: list[tuple[np.ndarray, float]]) -> bool:
@@ -107,14 +94,15 @@ def check_clear(xy: np.ndarray, radius: float, start_xy: np.ndarray, placed: lis
         return False
     if np.linalg.norm(xy) < CLEARANCE + radius + BASE_RADIUS:
         return False
-    return clear_of_placed(xy, radius, placed)
+    return kit.clear_of_placed(xy, radius, placed)
 
 
 def _place_items(rng: np.random.Generator, start_xy: np.ndarray) -> tuple[PlacedItem, ...]:
     def spots(rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
-        return rng.uniform(*ITEM_X, N_CANDIDATES), rng.uniform(*ITEM_Y, N_CANDIDATES)
+        (x0, x1), (y0, y1) = ITEM_AREA
+        return rng.uniform(x0, x1, kit.N_CANDIDATES), rng.uniform(y0, y1, kit.N_CANDIDATES)
 
-    return place_items(rng, spots, lambda xy, radius, placed: check_clear(xy, radius, start_xy, placed))
+    return kit.place_items(rng, spots, lambda xy, radius, placed: check_clear(xy, radius, start_xy, placed))
 
 
 def sample_layout(domain: str, seed: int, rollout: int) -> Layout:
@@ -123,8 +111,8 @@ def sample_layout(domain: str, seed: int, rollout: int) -> Layout:
     The block's start is drawn from a stream of its own per (seed, rollout), shared by every domain, so a
     policy meets the same start poses in and out of domain and only the distractors and light change.
     """
-    check_domain(domain, "pushing")
-    check_scene_index(seed=seed, rollout=rollout)
+    kit.check_domain(domain, "pushing")
+    kit.check_scene_index(seed=seed, rollout=rollout)
     pose = _rng("block", int(seed), int(rollout))
     r = pose.uniform(*START_RADIUS)
     bearing = np.deg2rad(pose.uniform(*START_BEARING_DEG)) + (0.0 if pose.random() < 0.5 else np.pi)
@@ -133,5 +121,5 @@ def sample_layout(domain: str, seed: int, rollout: int) -> Layout:
     yaw = TARGET[2] + float(np.deg2rad(pose.uniform(-START_YAW_DEG, START_YAW_DEG)))
     rng = _rng(domain, int(seed), int(rollout))
     start = np.array([x, y])
-    items, light = distractors_and_light(domain, rng, lambda g: _place_items(g, start))
+    items, light = kit.distractors_and_light(domain, rng, lambda g: _place_items(g, start))
     return Layout(domain, int(seed), int(rollout), float(x), float(y), yaw, light, items)

@@ -27,14 +27,8 @@ import numpy as np
 
 from afa.sim.kuka.assets import FLANGE_Z, JOINTS, LINKS
 from afa.sim.kuka.layout import BLOCK_HALF, TARGET, Layout
-from afa.sim.tabletop.scene import (
-    HIDDEN_Z,
-    add_floor_and_key_light,
-    add_items,
-    apply_items_and_light,
-    configure_render,
-    set_free_pose,
-)
+from afa.sim.tabletop import scene as kit
+from afa.sim.tabletop.scene import HIDDEN_Z
 
 __all__ = ["CAMERAS", "HIDDEN_Z", "KEY_GAIN", "TOOL_RADIUS", "TOOL_LENGTH", "KP", "KV", "build_model", "apply_layout",
            "geom_groups", "look_at"]
@@ -91,7 +85,7 @@ def _arm(spec: Any, mujoco: Any) -> None:
 
 def _world(spec: Any, mujoco: Any) -> None:
     world = spec.worldbody
-    add_floor_and_key_light(world, 3.0, (0.5, 0.0, 2.0))
+    kit.add_floor_and_key_light(world, 3.0, (0.5, 0.0, 2.0))
     spec.add_material(name="matte", specular=0.05, shininess=0.1)  # no glare from the lights above the camera
     world.add_geom(name="table", type=mujoco.mjtGeom.mjGEOM_BOX, size=list(_TABLE_HALF), material="matte",
                    pos=[*_TABLE_CENTRE, -_TABLE_HALF[2]], rgba=[0.72, 0.58, 0.42, 1], friction=[0.5, 0.005, 0.0001])
@@ -117,10 +111,10 @@ def build_model() -> Any:
 
     spec = arm_spec()
     spec.option.timestep = 0.002
-    configure_render(spec)
+    kit.configure_render(spec)
     _arm(spec, mujoco)
     _world(spec, mujoco)
-    add_items(spec, spec.worldbody)
+    kit.add_items(spec, spec.worldbody)
     return spec.compile()
 
 
@@ -143,6 +137,6 @@ def apply_layout(model: Any, data: Any, layout: Layout) -> None:
     import mujoco
 
     mujoco.mj_resetData(model, data)
-    apply_items_and_light(model, layout, KEY_GAIN)
-    set_free_pose(model, data, "block", (layout.block_x, layout.block_y, BLOCK_HALF[2]), layout.block_yaw)
+    kit.apply_items_and_light(model, layout, KEY_GAIN)
+    kit.set_free_pose(model, data, "block", (layout.block_x, layout.block_y, BLOCK_HALF[2]), layout.block_yaw)
     mujoco.mj_forward(model, data)
