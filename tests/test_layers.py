@@ -9,6 +9,9 @@
   import floors 0 and 1 and not each other: they meet through ``afa.io`` artifacts.
 - Across families, only a family's public face is imported: a package (its ``__init__``), never one of its
   modules. Inside a family anything goes, except an import circle.
+- Inside ``afa.sim``, the tabletop kit ``afa.sim.tabletop`` is a floor below the worlds: it imports no world
+  (``afa.sim.so101``, ``afa.sim.kuka``, ``afa.sim.metaworld``; it finds a built-in world by name on first use),
+  and no world imports another: they share only what the kit (or ``afa.sim``'s own modules) holds.
 """
 
 from __future__ import annotations
@@ -32,6 +35,8 @@ FLOORS = {
     "afa.robots": 2,
     "afa.doctor": 3,
 }
+#: The kit every tabletop world builds on, and the worlds (afa.sim's sub-packages other than the kit).
+KIT = "afa.sim.tabletop"
 MAX_MODULE_LINES = 400
 MAX_FUNCTION_LINES = 60
 
@@ -77,6 +82,25 @@ def test_imports_run_down_the_floors_through_public_packages(module):
         elif FLOORS[tfam] > 0 and target not in PACKAGES:
             bad.append(f"{target} (a module of {tfam}: import it from its package instead)")
     assert not bad, f"{module} imports {bad}; move the shared piece down a floor or export it from its package"
+
+
+WORLDS = sorted(p for p in PACKAGES if p.count(".") == 2 and p.startswith("afa.sim.") and p != KIT)
+
+
+def _package_of(module: str, packages: list[str]) -> str | None:
+    return next((p for p in packages if module == p or module.startswith(p + ".")), None)
+
+
+def test_the_tabletop_kit_and_its_worlds_are_known():
+    assert KIT in PACKAGES and {"afa.sim.so101", "afa.sim.kuka", "afa.sim.metaworld"} <= set(WORLDS)
+
+
+@pytest.mark.parametrize("module", sorted(m for m in MODULES if _package_of(m, [KIT, *WORLDS])))
+def test_the_kit_imports_no_world_and_no_world_another(module):
+    own = _package_of(module, [KIT, *WORLDS])
+    worlds = {t for t in _imports(MODULES[module]) if _package_of(t, WORLDS) not in (None, own)}
+    assert not worlds, (f"{module} imports {sorted(worlds)}: " + ("the kit imports no world" if own == KIT else
+                        f"a world imports no other world; move what they share into {KIT}"))
 
 
 def _graph() -> dict[str, set[str]]:
