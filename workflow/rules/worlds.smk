@@ -28,7 +28,7 @@ TWIN_SCENES_RE = f"{TWIN_NAME}-scenes-(id|distractors|lighting|ood)"
 
 def _check_renamed(world):
     for old, new in RENAMED_KEYS.items():
-        if old in config[world]:
+        if config[world].get(old) is not None:
             raise ValueError(
                 f"{world}.{old} is now {world}.{new} (one name for both twins, docs/design.md); "
                 "rename it in your config"

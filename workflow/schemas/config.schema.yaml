@@ -4,6 +4,23 @@ description: >-
   rejected (a typo'd key is an error, not a silent default).
 type: object
 additionalProperties: false
+$defs:
+  world:
+    description: >-
+      The keys every simulated tabletop world's section shares (afa.sim.tabletop; docs/design.md): `twin:` and
+      `kuka:` merge these (a YAML merge key, so every reader of the schema sees them under each section's
+      `properties`) and add their own cameras, step limits, storage default and world-only keys.
+    type: object
+    properties: &world_keys
+      demos: {description: "Expert demonstrations recorded, in domain (no distractors, the default light; the paper: 60).", type: integer, minimum: 1, default: 60}
+      test_demos: {description: "Of those, the last ones held out of training: their loss is the training curve's val_loss (and for the SO-101 twin reports/twin_diagnostics.md, which needs >= 1, measures on them).", type: integer, minimum: 0, default: 0}
+      image_size: {description: "Every camera's frame size [height, width] (the PVR resizes to its input).", type: array, items: {type: integer, minimum: 16}, minItems: 2, maxItems: 2, default: [224, 224]}
+      poolings: {description: "Poolings compared (Table II: the PVR's own feature, global, against afa).", type: array, items: {type: string}, default: [global, afa]}
+      domains: {description: "Evaluation domains: id, distractors, lighting, ood (distractors + lighting).", type: array, items: {type: string, enum: [id, distractors, lighting, ood]}, default: [id, ood]}
+      rollouts: {description: "Closed-loop rollouts per (policy seed, domain) (the paper: 20 for pick and place; 10 in domain, 16 out of domain for pushing).", type: integer, minimum: 1, default: 20}
+      episodes: {description: "Renamed `rollouts` (one name for every world, docs/design.md): a value here is refused with a message naming it.", type: [integer, "null"], default: null}
+      noise_deg: {description: "While recording, the arm executes the expert's targets plus Gaussian noise of this standard deviation (degrees, the arm's joints, not a gripper) until the expert is done; the labels stay the clean targets, so the demonstrations show recoveries (DART). 0: none. Failed episodes are discarded and more layouts tried.", type: number, minimum: 0, default: 0}
+      bootstrap_reps: {description: Stratified-bootstrap resamples of the table's intervals., type: integer, minimum: 100, default: 2000}
 properties:
   tasks:
     description: MetaWorld v3 tasks to run (the paper's ten are in config/paper.yaml).
@@ -269,48 +286,34 @@ properties:
     description: >-
       The simulated SO-101 twin of the paper's real-world study (docs/twin.md; target `twin`): expert
       demonstrations recorded through LeRobot's writer, trained on through the real branch, evaluated in closed
-      loop through afa.robots.deploy.
+      loop through afa.robots.deploy. The keys every tabletop world shares are defined once (`$defs.world`).
     type: object
     additionalProperties: false
     default: {}
     properties:
-      demos: {description: "Expert demonstrations recorded (the paper: 60, without distractors).", type: integer, minimum: 1, default: 60}
-      test_demos: {description: "Of those, the last ones held out of training: their loss is the training curve's val_loss, and reports/twin_diagnostics.md (which needs >= 1) measures on them.", type: integer, minimum: 0, default: 0}
-      image_size: {description: "Both cameras' frame size [height, width] (the PVR resizes to its input).", type: array, items: {type: integer, minimum: 16}, minItems: 2, maxItems: 2, default: [224, 224]}
+      <<: *world_keys
       camera: {description: "The cameras the policies see: top (the paper's top-down view), wrist, or both (the paper's two views: side by side, each encoded by the PVR on its own, the two token grids one token set; docs/paper-protocol.md).", type: string, enum: [top, wrist, both], default: top}
-      poolings: {description: "Poolings compared (Table II: the PVR's own feature, global, against afa).", type: array, items: {type: string}, default: [global, afa]}
-      domains: {description: "Evaluation domains: id, distractors, lighting, ood (distractors + lighting).", type: array, items: {type: string, enum: [id, distractors, lighting, ood]}, default: [id, ood]}
-      rollouts: {description: Closed-loop rollouts per (policy seed, domain) (the paper: 20)., type: integer, minimum: 1, default: 20}
       max_steps: {description: Control steps per rollout at 10 fps (the expert needs ~40)., type: integer, minimum: 1, default: 60}
       demo_max_steps: {description: Control steps an expert episode may take before it is discarded., type: integer, minimum: 10, default: 80}
-      noise_deg: {description: "While recording, the arm executes the expert's targets plus Gaussian noise of this standard deviation (degrees, the five arm joints); the labels stay the clean targets, so the demonstrations show recoveries (DART). 0: none. Failed episodes are discarded and more layouts tried.", type: number, minimum: 0, default: 0}
-      video: {description: "How the dataset stores both cameras: true, AV1 videos as lerobot-record does by default; false, lossless PNG frames (lerobot-record --dataset.video=false), so that the policies train on the frames the twin renders when deployed (docs/twin.md: the codec moves frozen features of clean renders further than a change of layout does).", type: boolean, default: true}
+      video: {description: "How the dataset stores the cameras: true, AV1 videos as lerobot-record does by default; false, lossless PNG frames (lerobot-record --dataset.video=false), so that the policies train on the frames the twin renders when deployed (docs/twin.md: the codec moves frozen features of clean renders further than a change of layout does).", type: boolean, default: true}
       actions: {description: "What the policies predict: the joint targets (absolute, normalised per joint to [-1, 1]) or each target's offset from the present joint state (relative; deployment adds the state back and clamps to the targets' range).", type: string, enum: [absolute, relative], default: absolute}
       attention_frames: {description: "Frames of the expert's trajectory in one evaluation scene per domain (rollout 0 at the first seed) on which reports/fig_attention_twin.pdf draws each policy's attention.", type: integer, minimum: 1, default: 4}
       diagnostics_layouts: {description: "Training layouts on which reports/twin_diagnostics.md (target twin_diagnostics) re-runs each pooling's seed-0 policy in closed loop, and the privileged and proprioception-only policies.", type: integer, minimum: 1, default: 10}
-      bootstrap_reps: {description: Stratified-bootstrap resamples of the table's intervals., type: integer, minimum: 100, default: 2000}
   kuka:
     description: >-
       The simulated KUKA LBR iiwa 14 planar-pushing twin, Table II's second column (docs/kuka.md; target `kuka`):
       expert demonstrations recorded through LeRobot's writer, trained on through the real branch, evaluated in
-      closed loop through afa.robots.deploy (--robot kuka).
+      closed loop through afa.robots.deploy (--robot kuka). The keys every tabletop world shares are defined
+      once (`$defs.world`).
     type: object
     additionalProperties: false
     default: {}
     properties:
-      demos: {description: "Expert demonstrations recorded (in domain: no distractors, the default light).", type: integer, minimum: 1, default: 60}
-      test_demos: {description: Of those, the last ones held out of training (offline action error only)., type: integer, minimum: 0, default: 0}
-      image_size: {description: "Both cameras' frame size [height, width] (the PVR resizes to its input).", type: array, items: {type: integer, minimum: 16}, minItems: 2, maxItems: 2, default: [224, 224]}
+      <<: *world_keys
       camera: {description: "The cameras the policies see: top (top-down), front (across the table), or both side by side.", type: string, enum: [top, front, both], default: top}
-      poolings: {description: "Poolings compared (Table II: the PVR's own feature, global, against afa).", type: array, items: {type: string}, default: [global, afa]}
-      domains: {description: "Evaluation domains: id, distractors, lighting, ood (distractors + lighting).", type: array, items: {type: string, enum: [id, distractors, lighting, ood]}, default: [id, ood]}
-      rollouts: {description: "Closed-loop rollouts per (policy seed, domain) (the paper: 10 in domain, 16 out of domain). Was `episodes`: that key is refused with this name.", type: integer, minimum: 1, default: 20}
-      episodes: {description: "Renamed `rollouts` (one name for both twins, docs/design.md); refused with a message naming it.", type: integer}
       max_steps: {description: Control steps per rollout at 10 fps (the expert needs ~70)., type: integer, minimum: 1, default: 150}
       demo_max_steps: {description: Control steps an expert episode may take before it is discarded., type: integer, minimum: 10, default: 150}
-      noise_deg: {description: "While recording, the arm executes the expert's targets plus Gaussian noise of this standard deviation (degrees, all seven joints) until the expert is done; the labels stay the clean targets (DART). 0: none.", type: number, minimum: 0, default: 0}
-      video: {description: "true: the cameras as AV1 videos (lerobot-record's default); false: lossless PNG frames (the frames the twin renders when deployed).", type: boolean, default: false}
-      bootstrap_reps: {description: Stratified-bootstrap resamples of the table's intervals., type: integer, minimum: 100, default: 2000}
+      video: {description: "How the dataset stores the cameras: true, AV1 videos (lerobot-record's default); false, lossless PNG frames (the frames the twin renders when deployed).", type: boolean, default: false}
   cluster:
     description: >-
       Where jobs go on a SLURM cluster, and the most any one job may ask for (workflow/rules/resources.smk).
