@@ -74,6 +74,7 @@ nav:
       - Design notes: design.md
   - API reference:
       - The packages: api/index.md
+      - Python quick start: python.md
       - afa.core: api/core.md
       - afa.io: api/io.md
       - afa.sim: api/sim.md
