@@ -34,9 +34,8 @@ from afa.sim.tabletop.items import ITEMS  # noqa: E402
 
 @pytest.fixture(scope="module")
 def sim():
-    s = KukaSim(48, 48)
-    yield s
-    s.close()
+    with KukaSim(48, 48) as s:
+        yield s
 
 
 def test_model_loads_with_seven_joints_and_the_pusher(sim):

@@ -24,9 +24,8 @@ from afa.sim.tabletop.items import ITEMS  # noqa: E402
 
 @pytest.fixture(scope="module")
 def sim():
-    s = TwinSim(48, 48)
-    yield s
-    s.close()
+    with TwinSim(48, 48) as s:
+        yield s
 
 
 def test_layouts_are_pure_functions_and_share_box_poses_across_domains():
