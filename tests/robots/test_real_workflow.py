@@ -70,6 +70,30 @@ def test_lerobot_export_target(tmp_path):
     assert _jobs(res.stdout).get("lerobot_export") == 1
 
 
+def test_twin_and_kuka_targets_plan_the_shared_rules_over_both_worlds(tmp_path):
+    """The six rules of workflow/rules/tabletop.smk once over {world}: each world's jobs and files."""
+    config = {"pvrs": ["random_vit_t16"], "poolings": ["global", "afa"], "seeds": [0, 1], "twin": {"test_demos": 1}}
+    res = _dry_run(tmp_path, config, "twin", "kuka")
+    assert res.returncode == 0, res.stderr[-3000:]
+    # record, import (twin: train + test, kuka: train), features (+ the twin's 2 scene files), one training job
+    # per (world, pooling) for both seeds, one rollout CSV per (world, pooling, domain), one table each
+    assert _jobs(res.stdout) == {"twin_record": 2, "twin_import": 3, "twin_features": 5, "twin_train": 4,
+                                 "twin_eval": 8, "twin_table": 2, "twin_scenes": 2, "fig_attention_twin": 1,
+                                 "fig_push_rollouts": 1, "twin": 1, "kuka": 1}, _jobs(res.stdout)
+    for world, dataset, table in (("twin", "so101_twin", "table_real_world"), ("kuka", "kuka_push",
+                                                                              "table_real_world_push")):
+        assert f"results/{world}/{dataset}/meta/info.json" in res.stdout
+        assert f"results/{world}/eval/random_vit_t16/afa/ood.csv" in res.stdout
+        assert f"reports/{table}.md" in res.stdout
+
+
+@pytest.mark.parametrize("world", ["twin", "kuka"])
+def test_a_renamed_world_key_is_refused_naming_the_new_one(tmp_path, world):
+    res = _dry_run(tmp_path, {"pvrs": ["random_vit_t16"], world: {"episodes": 3}}, world)
+    assert res.returncode != 0
+    assert f"{world}.episodes is now {world}.rollouts" in res.stderr + res.stdout
+
+
 def test_config_real_yaml_is_valid_and_follows_the_paper():
     from afa.core.config import load_config
     from afa.robots.source import RealDataset
