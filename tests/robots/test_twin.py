@@ -1,6 +1,6 @@
-"""The SO-101 twin through the real branch, closed loop: record (LeRobot's writer) -> LeRobotDataset with the
-follower's names -> import -> features -> training with action normalisation -> deploy loop driving the twin
--> Table II counterpart."""
+"""Both tabletop twins through the real branch, closed loop: record (LeRobot's writer) -> LeRobotDataset with the
+arm's names -> import -> features -> training with action normalisation -> the deploy loop and CLI driving the
+twin -> the world's Table II counterpart; then the SO-101 twin's own: its attention figure and both cameras."""
 
 from __future__ import annotations
 
@@ -17,101 +17,121 @@ from conftest import import_features_train  # noqa: E402
 from afa.robots.deploy import PolicyRunner, main, run_loop  # noqa: E402
 from afa.robots.source import RealDataset, check_source  # noqa: E402
 
-# The whole chain (2 recorded episodes at 48 x 48, import, features, 30 training steps, 10 closed-loop
-# rollouts) took 377 s on the shared 2-core machine (load ~12); slow. tests/robots/test_twin_robot.py closes
-# the loop fast (the expert as the runner) and tests/sim/so101 checks the scene logic.
+# The SO-101 chain (2 recorded episodes at 48 x 48, import, features, 30 training steps, 10 closed-loop
+# rollouts) took 377 s on the shared 2-core machine (load ~12), the KUKA one (1 episode at 32 x 32) minutes:
+# slow. tests/robots/test_twin_robot.py closes the loop fast (the expert as the runner).
 pytestmark = pytest.mark.slow
 
 PVR = "random_vit_t16"
 H = W = 48
 JOINTS = ("shoulder_pan", "shoulder_lift", "elbow_flex", "wrist_flex", "wrist_roll", "gripper")
+#: world -> (frame size, episodes recorded (the last held out when 2), cameras recorded, its joints, the task)
+WORLDS = {
+    "twin": (48, 2, None, JOINTS, "pick up the blue box"),
+    "kuka": (32, 1, ("top",), tuple(f"lbr_iiwa_joint_{k}" for k in range(1, 8)), "push the red block"),
+}
 
 
 @pytest.fixture(scope="module")
-def twin_run(tmp_path_factory):
+def runs(tmp_path_factory):
+    """world -> (root, dataset entry, recording stats, split paths, {pooling: policy.pt}), built on first use."""
     from afa.policy.train import TrainConfig
-    from afa.sim.so101 import record_demos
+    from afa.sim.tabletop import get_world, record_demos
 
-    root = tmp_path_factory.mktemp("twin")
-    stats = record_demos(root / "so101_twin", n_episodes=2, height=H, width=W)
-    ds = RealDataset.from_dict({"name": "so101_twin", "root": str(root / "so101_twin"),
-                                "camera": "observation.images.top", "fps": 10, "masks": True,
-                                "train_episodes": [0], "test_episodes": [1]})
-    cfg = TrainConfig(steps=30, batch_size=16, lr=3e-3, warmup_steps=5, hidden=(32, 32), eval_every=30,
-                      device="cpu")
-    paths, trained = import_features_train(ds, root, PVR, cfg)
-    return root, ds, stats, paths, {pooling: outs[0] for pooling, outs in trained.items()}
+    built = {}
+
+    def run(world: str):
+        if world not in built:
+            size, n, cameras, _, _ = WORLDS[world]
+            w = get_world(world)
+            root = tmp_path_factory.mktemp(world)
+            stats = record_demos(w, root / w.dataset, n_episodes=n, height=size, width=size, cameras=cameras)
+            ds = RealDataset.from_dict({"name": w.dataset, "root": str(root / w.dataset),
+                                        "camera": "observation.images.top", "fps": 10, "masks": True,
+                                        "train_episodes": [0], "test_episodes": list(range(1, n))})
+            cfg = TrainConfig(steps=30, batch_size=16, lr=3e-3, warmup_steps=5, hidden=(32, 32), eval_every=30,
+                              device="cpu")
+            paths, trained = import_features_train(ds, root, PVR, cfg)
+            built[world] = root, ds, stats, paths, {pooling: outs[0] for pooling, outs in trained.items()}
+        return built[world]
+
+    return run
 
 
-def test_demos_open_in_lerobot_with_follower_names(twin_run):
+@pytest.mark.parametrize("world", sorted(WORLDS))
+def test_demos_open_in_lerobot_with_the_arms_names(runs, world):
     from lerobot.datasets.lerobot_dataset import LeRobotDataset
 
-    root, ds, stats, _, _ = twin_run
-    assert stats["episodes"] == 2
-    lds = LeRobotDataset("local/so101_twin", root=ds.path)
-    names = [f"{j}.pos" for j in JOINTS]
+    from afa.sim.tabletop import get_world
+
+    w, (size, n, cameras, joints, task) = get_world(world), WORLDS[world]
+    root, ds, stats, _, _ = runs(world)
+    assert stats["episodes"] == n
+    lds = LeRobotDataset(f"local/{w.dataset}", root=ds.path)
+    names = [f"{j}.pos" for j in joints]
     assert lds.meta.features["observation.state"]["names"] == names
     assert lds.meta.features["action"]["names"] == names
-    assert lds.meta.fps == 10 and lds.meta.robot_type == "so101_follower"
-    assert {"observation.images.top", "observation.images.wrist"} <= set(lds.meta.video_keys)
-    item = lds[0]
-    assert item["task"].startswith("pick up the blue box")
+    assert lds.meta.fps == 10 and lds.meta.robot_type == w.robot_type
+    assert set(lds.meta.camera_keys) == {f"observation.images.{c}" for c in cameras or w.cameras}
+    assert lds[0]["task"].startswith(task)
     facts = check_source(ds)
-    assert facts["state_names"] == names and facts["image_shape"] == [H, W, 3]
+    assert facts["state_names"] == names and facts["image_shape"] == [size, size, 3]
 
 
-def test_deploy_loop_drives_the_twin_closed_loop(twin_run):
-    from afa.robots.twin import make_twin
+@pytest.mark.parametrize("world", sorted(WORLDS))
+def test_deploy_loop_and_cli_drive_the_twin_closed_loop(runs, world, capsys):
+    from afa.robots.twin import make_robot
 
-    _, _, _, _, policies = twin_run
+    size, _, _, joints, _ = WORLDS[world]
+    _, _, _, _, policies = runs(world)
     runner = PolicyRunner.load(str(policies["afa"]))
-    robot = make_twin("ood", 0, 0, cameras=runner.cameras, height=H, width=W)
+    robot = make_robot(world, "ood", 0, 0, cameras=runner.cameras, height=size, width=size)
     runner.check_robot(robot)
     start = robot.observation_features
-    assert "top" in start and "wrist" not in start
+    assert "top" in start and not set(start) & set(robot.world.cameras[1:])
     actions = run_loop(robot, runner, runner.fps, 4, clock=lambda: 0.0, sleep=lambda _s: None)
-    assert len(actions) == 4 and set(actions[0]) == {f"{j}.pos" for j in JOINTS}
+    assert len(actions) == 4 and list(actions[0]) == [f"{j}.pos" for j in joints]
     assert not robot.is_connected and robot.result["steps"] == 4 and robot.result["score"] in (0.0, 0.5, 1.0)
     low, high = runner.low.numpy(), runner.high.numpy()
-    a = np.array([[v for v in act.values()] for act in actions])
+    a = np.array([list(act.values()) for act in actions])
     assert (a >= low - 1e-4).all() and (a <= high + 1e-4).all()
+    main(["--robot", world, "--policy", str(policies["global"]), "--domain", "lighting", "--steps", "3",
+          "--height", str(size), "--width", str(size)])
+    assert f"{world} lighting seed 0 rollout 0" in capsys.readouterr().out
 
 
-def test_deploy_cli_runs_the_twin(twin_run, capsys):
-    _, _, _, _, policies = twin_run
-    main(["--robot", "twin", "--policy", str(policies["global"]), "--domain", "lighting", "--steps", "3",
-          "--height", str(H), "--width", str(W)])
-    assert "twin lighting seed 0 rollout 0" in capsys.readouterr().out
-
-
-def test_closed_loop_table_ii(twin_run, tmp_path):
+@pytest.mark.parametrize("world", sorted(WORLDS))
+def test_closed_loop_table_ii(runs, world, tmp_path):
     from afa.robots.twin_eval import evaluate_twin
     from afa.robots.twin_table import twin_table
-    from afa.sim.so101 import PAPER_TABLE_II
+    from afa.sim.tabletop import get_world
 
-    _, _, _, _, policies = twin_run
+    w, size = get_world(world), WORLDS[world][0]
+    _, _, _, _, policies = runs(world)
     csvs = []
     for pooling, path in policies.items():
         out = tmp_path / f"{pooling}.csv"
-        evaluate_twin("twin", [path], ["id", "ood"], 2, 3, out, strip_dir=tmp_path / "strips" / pooling, height=H, width=W)
+        evaluate_twin(world, [path], ["id", "ood"], 2, 3, out, strip_dir=tmp_path / "strips" / pooling, height=size,
+                      width=size)
         csvs.append(out)
     df = pd.read_csv(csvs[0])
+    assert list(df.columns) == list(w.columns)
     assert len(df) == 4 and set(df["domain"]) == {"id", "ood"} and (df["steps"] == 3).all()
     assert (tmp_path / "strips" / "global" / "ood.png").is_file()
-    table = twin_table("twin", csvs, tmp_path / "t.md", tmp_path / "t.csv", reps=200)
+    table = twin_table(world, csvs, tmp_path / "t.md", tmp_path / "t.csv", reps=200)
     cell = table[(table.pooling == "afa") & (table.domain == "ood")].iloc[0]
-    assert cell.n_rollouts == 2 and cell.ci_low <= cell.score <= cell.ci_high
+    assert len(table) == 4 and cell.n_rollouts == 2 and cell.ci_low <= cell.score <= cell.ci_high
     md = (tmp_path / "t.md").read_text()
-    assert "PVR+AFA" in md and f"{PAPER_TABLE_II[('afa', 'ood')]:.1f}" in md
+    assert "PVR+AFA" in md and f"{w.paper[('afa', 'ood')]:.1f}" in md and md.count(f"| {PVR} |") >= 2
 
 
-def test_attention_figure_on_the_twin_scenes(twin_run, tmp_path):
+def test_attention_figure_on_the_twin_scenes(runs, tmp_path):
     """fig_attention_twin's chain: scene frames -> the feature cache -> both policies' attention drawn."""
     from afa.pvr.features import extract_features
     from afa.robots.offline import _policy_row, plot_attention_real
     from afa.sim.so101.scenes import write_scene_frames
 
-    _, _, _, _, policies = twin_run
+    _, _, _, _, policies = runs("twin")
     splits = []
     for domain in ("id", "ood"):
         demos = tmp_path / f"so101_twin-scenes-{domain}.h5"
@@ -127,7 +147,7 @@ def test_attention_figure_on_the_twin_scenes(twin_run, tmp_path):
     assert (tmp_path / "fig.pdf").read_bytes()[:4] == b"%PDF"
 
 
-def test_both_cameras_side_by_side_from_import_to_the_deploy_loop(twin_run):
+def test_both_cameras_side_by_side_from_import_to_the_deploy_loop(runs):
     """``twin.camera: both``: the importer places the views side by side, the cache is the joined grid, the
     policy trains on it and the deploy loop feeds it both of the twin's cameras in the same order."""
     import h5py
@@ -138,7 +158,7 @@ def test_both_cameras_side_by_side_from_import_to_the_deploy_loop(twin_run):
     from afa.robots.twin import make_twin
     from afa.sim.so101.scenes import write_scene_frames
 
-    root, ds, _, paths, _ = twin_run
+    root, ds, _, paths, _ = runs("twin")
     both = RealDataset.from_dict({**ds.to_dict(), "name": "so101_twin_both", "masks": False,
                                   "camera": ["observation.images.top", "observation.images.wrist"]})
     wrist = RealDataset.from_dict({**ds.to_dict(), "name": "so101_twin_wrist", "masks": False,
