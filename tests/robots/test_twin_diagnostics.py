@@ -18,9 +18,8 @@ from afa.sim.so101 import TwinSim, sample_layout  # noqa: E402
 
 @pytest.fixture(scope="module")
 def sim():
-    s = TwinSim(96, 96)
-    yield s
-    s.close()
+    with TwinSim(96, 96) as s:
+        yield s
 
 
 def test_holds_end_on_the_observed_gripper_not_on_a_step_count(sim):
@@ -177,8 +176,8 @@ def test_the_ladder_end_to_end_at_tiny_size(tmp_path):
                       out / "d.png", cfg, max_steps=3, demo_max_steps=80, n_train_layouts=1, height=48, width=48,
                       n_tolerance=1)
     df = pd.read_csv(out / "d.csv")
-    assert len(df) == len(rows) and set(df["rung"]) == {"1 fit", "2 closed loop", "3 state policy", "4 probe",
-                                                        "5 sensitivity"}
+    assert len(df) == len(rows) and set(df["rung"]) == {"0 grasp tolerance", "1 fit", "2 closed loop",
+                                                        "3 state policy", "4 probe", "5 sensitivity"}
     assert {"privileged", "proprio"} <= set(df["subject"])
     probe = df[(df["rung"] == "4 probe") & (df["measure"] == "box position error (mm)")]
     assert {"PVR global feature", "flattened tokens", "colour centroid", "afa pooled output",
