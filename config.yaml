@@ -46,7 +46,8 @@ evaluate:
   domains: [id, lighting, texture, distractors, camera]
   n_rollouts: 2
   max_steps: 120
-  n_envs: 9
+  n_envs: 2   # few: on a CPU a PVR forward costs the same per image at any batch, and every environment's
+              # first reset pays a fresh GL context (bench/README.md, "Evaluation"); changes no number
   deterministic: false
   max_failed_fraction: 0.1
 analysis:

@@ -7,6 +7,8 @@ Measured in one process, one after the other, on the same rollouts (domains x ro
   batched      afa.evaluation.evaluate.run_rollouts with --n-envs environments in lockstep
   breakdown    seconds per component of the batched run (reset, env step = physics + render, PVR, policy);
                the env step is split into physics and render with separate per-call timings
+  floor        per env-step: a bare physics step + one bare render (of that rollout's domain) + 1/n_envs of one
+               bare batched PVR forward of n_envs images; printed as floor / batched (the goal: >= 0.9)
   projection   the paper grid's cost (config/paper.yaml) from the measured per-step costs
 
 Policies have random weights (nothing is trained): the rollouts run to max_steps, an upper bound of the
@@ -79,6 +81,13 @@ def physics_and_render(env_cfg, n: int = 30) -> dict[str, float]:
     return out
 
 
+def batched_forward(pvr, n: int, size: int, device: str, reps: int = 5) -> float:
+    """Seconds of one bare PVR forward of ``n`` images (what one lockstep step costs at best)."""
+    images = torch.from_numpy(np.random.default_rng(0).integers(0, 256, (n, size, size, 3), dtype=np.uint8)).to(device)
+    with torch.inference_mode():
+        return per_call(lambda: pvr.encode(images), reps)
+
+
 def main() -> None:
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--task", default="button-press-wall-v3")
@@ -136,6 +145,11 @@ def main() -> None:
         "action sampling": timings["sample"],
         "reset + scene + first frame": timings["reset"],
     }
+    fwd = batched_forward(pvr, min(cfg.n_envs, len(cfg.domains) * cfg.n_rollouts), a.size, a.device)
+    floor = physics + render + fwd * n / min(cfg.n_envs, len(cfg.domains) * cfg.n_rollouts)
+    res["floor"] = n / floor
+    print(f"floor (bare physics + render + 1 batched forward of {a.n_envs} per step): {n / floor:.2f} env-steps/s; "
+          f"batched / floor = **{floor / dt:.2f}** (bare forward of the batch {1e3 * fwd:.1f} ms)")
     rest = dt - sum(rows.values())
     rows["loop overhead"] = max(rest, 0.0)
     print("\nwhere the time goes (batched run):")
