@@ -51,3 +51,10 @@ def test_navigation_titles_are_words():
     assert not bare, f"nav entries without a title: {bare}"
     paths = [t for t in _titles(nav) if re.search(r"\w/\w|\.md\b|docs/", t)]
     assert not paths, f"navigation titles that are repository paths: {paths}"
+
+
+def test_readme_first_screen_has_no_commit_hashes():
+    """A newcomer's first screen (the README's first 50 lines) names no commits; the snapshots' READMEs do."""
+    first = "\n".join((ROOT / "README.md").read_text().splitlines()[:50])
+    hashes = re.findall(r"(?<![\w/.-])[0-9a-f]{7,40}(?![\w/.-])", first)
+    assert not [h for h in hashes if re.search(r"[a-f]", h) and re.search(r"\d", h)], hashes
