@@ -1,16 +1,20 @@
 # Helpers of the simulated tabletop twins (afa.sim.tabletop; docs/design.md "Tabletop worlds"): one set for
 # every world. A world's name is its config section, the {world} wildcard and its results folder
 # (results/{world}/); its dataset name is the {real} wildcard of the real branch's rules it reuses.
-# Function-only (Snakemake's linter refuses rules and functions mixed in one file).
+# Function-only (Snakemake's linter refuses rules and functions mixed in one file). WORLDS repeats the facts of
+# each world's description that the DAG needs at parse time (importing the worlds would load MuJoCo on every dry
+# run); tests/sim/tabletop/test_worlds_table.py holds it equal to afa.sim.tabletop.get_world(name).
 WORLDS = {
     "twin": {
         "dataset": "so101_twin",
         "cameras": ["top", "wrist"],
+        "fps": 10,
         "table": "table_real_world",
     },
     "kuka": {
         "dataset": "kuka_push",
         "cameras": ["top", "front"],
+        "fps": 10,
         "table": "table_real_world_push",
     },
 }
@@ -72,7 +76,7 @@ def world_entry(world):
         "name": WORLDS[world]["dataset"],
         "root": f"results/{world}/{WORLDS[world]['dataset']}",
         "camera": world_camera_keys(world),
-        "fps": 10,
+        "fps": WORLDS[world]["fps"],
         "masks": cfg["camera"] == "top",
         "train_episodes": list(range(n - held)),
         "test_episodes": list(range(n - held, n)),
