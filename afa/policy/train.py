@@ -5,7 +5,8 @@
 float32 once where they fit in ``PRECAST_TOKENS_BYTES``, else per batch), trains on every frame of the demos
 and, when the validation demonstrations are given (``demos.n_val_episodes`` > 0: their own layouts and file),
 logs their loss. Every seed trains in one process through a seed strategy (:mod:`afa.policy.seeds`: stacked
-parameters on a GPU, one after another on a CPU).
+parameters on a GPU, one after another on a CPU); a job given several cores runs this once per seed in worker
+processes instead (:mod:`afa.policy.parallel_seeds`).
 Writes per seed: ``policy.pt`` (:mod:`afa.io.checkpoint`), ``train_curve.csv`` and ``train_curve.png``, each
 atomically (a killed job leaves no file a rerun would trust).
 """
