@@ -99,7 +99,9 @@ rule real_train:
         real=REAL_NAME_RE,
     conda:
         "../envs/afa.yaml"
-    threads: 1
+    # one worker process per seed, one torch thread each (afa.policy.parallel_seeds: the same bits at any
+    # thread count); Snakemake caps it at --cores
+    threads: len(SEEDS)
     resources:
         mem_mb=8000,
         runtime=240,
