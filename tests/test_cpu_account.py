@@ -65,3 +65,13 @@ def test_the_first_command_profile_sums_a_run_per_stage(tmp_path):
     assert rows["evaluate"][:3] == ["1", "20", "19"] and rows["evaluate"][5:8] == ["15", "7", "6"]
     assert rows["features"][:3] == ["1", "3", "3"]
     assert rows["**all jobs**"][2] == "**45**"  # 11 + 12.5 + 19 + 2.75: the jobs only, not Snakemake's 3
+
+
+def test_seed_workers_count_with_their_training_job():
+    sys.path.insert(0, str(ROOT / "tools"))
+    try:
+        from cpu_account import kind
+    finally:
+        sys.path.remove(str(ROOT / "tools"))
+    assert kind("parallel_seeds.py") == "workflow jobs"  # python -m afa.policy.parallel_seeds (its argv[0])
+    assert kind("tmpab12cd.train.py") == "workflow jobs" and kind("pytest") == "other Python processes"

@@ -31,8 +31,11 @@ def busy_jiffies() -> tuple[int, int]:
 
 def kind(what: str) -> str:
     """A workflow job runs a copy of its script (Snakemake's tmpXXXX.<script>.py); Snakemake's own processes
-    run its package; everything else is the command itself (pytest's workers, the tests' small processes)."""
+    run its package; a training job's seed workers (``python -m afa.policy.parallel_seeds``) are part of their
+    job; everything else is the command itself (pytest's workers, the tests' small processes)."""
     if what.startswith("tmp") and what.endswith(".py") and what.count(".") >= 2:
+        return "workflow jobs"
+    if what == "parallel_seeds.py":
         return "workflow jobs"
     if what == "snakemake":
         return "Snakemake's own processes"
