@@ -55,8 +55,9 @@ def plot_results(table_csv: str | os.PathLike, out_pdf: str | os.PathLike,
             _panel(axes[k // ncols, k % ncols], table[table["pvr"] == pvr], poolings, domains, first=k % ncols == 0)
         for k in range(n, nrows * ncols):
             axes[k // ncols, k % ncols].set_axis_off()
-        _legend_and_note(fig, table, domains)
-        fig.tight_layout(rect=(0, 0.04, 1, 0.93))
+        lines = _legend_and_note(fig, table, domains)
+        height = fig.get_figheight()  # the note's lines (~0.11 in each at 6.5 pt) stay below the axes
+        fig.tight_layout(rect=(0, min(0.3, (0.11 * lines + 0.04) / height), 1, 0.93))
         with atomic_path(out_pdf) as tmp:
             fig.savefig(tmp, metadata={"CreationDate": None})  # no timestamp: the same table gives the same bytes
         plt.close(fig)
@@ -105,7 +106,10 @@ def _panel(ax, sub, poolings: list[str], domains: list[str], first: bool) -> Non
         ax.set_ylabel("Success rate (%)")
 
 
-def _legend_and_note(fig, table, domains: list[str]) -> None:
+def _legend_and_note(fig, table, domains: list[str]) -> int:
+    """The legend above the panels and the note below them, wrapped to the figure's width; returns its lines."""
+    import textwrap
+
     from matplotlib.patches import Patch
 
     handles = [Patch(color=_DOMAIN_COLOURS.get(d, f"C{j}"), label=DOMAIN_LABELS.get(d, d)) for j, d in enumerate(domains)]
@@ -115,8 +119,10 @@ def _legend_and_note(fig, table, domains: list[str]) -> None:
     n_tasks = int(table["n_tasks"].max())
     fig.legend(handles=handles, loc="upper center", ncol=len(handles), frameon=False, bbox_to_anchor=(0.5, 1.0))
     flagged = f"; {FLAG_MARK}: interval degenerate or from <= {FEW_SEEDS} seeds" if (table["flag"] != "").any() else ""
-    fig.text(0.5, 0.005,
-             f"IQM per task over {n_runs} seeds, averaged across {n_tasks} task{'s' if n_tasks != 1 else ''}; "
-             "whiskers: 95% CI over training seeds (stratified bootstrap). OOD: randomised lighting and table "
-             "textures" + ("; All OOD: every non-ID family evaluated" if ALL_OOD in domains else "") + flagged + ".",
-             ha="center", va="bottom", fontsize=6.5, color="0.3")  # fmt: skip
+    note = (f"IQM per task over {n_runs} seeds, averaged across {n_tasks} task{'s' if n_tasks != 1 else ''}; "
+            "whiskers: 95% CI over training seeds (stratified bootstrap). OOD: randomised lighting and table "
+            "textures" + ("; All OOD: every non-ID family evaluated" if ALL_OOD in domains else "") + flagged + ".")
+    # ~20 characters an inch at 6.5 pt (a character is ~0.5 em wide): no line runs past the page's edges
+    wrapped = textwrap.wrap(note, width=max(40, int(18 * fig.get_figwidth())))
+    fig.text(0.5, 0.005, "\n".join(wrapped), ha="center", va="bottom", fontsize=6.5, color="0.3")
+    return len(wrapped)

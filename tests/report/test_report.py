@@ -168,6 +168,26 @@ def test_plot_results_is_vector_pdf(tables, tmp_path):
     assert "random init" in txt and "PVR+AFA" in txt
 
 
+def test_plot_results_note_stays_on_the_page(tables, tmp_path):
+    """The note under the panels is wrapped to the figure's width: every word lies inside the page and the
+    whole note is there (a one-line note ran past both edges of a one- or two-panel figure)."""
+    import re
+
+    out, _ = tables
+    pdf = tmp_path / "fig_results.pdf"
+    report_figures.plot_results(out / "t.csv", pdf)
+    try:
+        html = subprocess.run(["pdftotext", "-bbox", str(pdf), "-"], capture_output=True, text=True,
+                              check=True).stdout  # fmt: skip
+    except (FileNotFoundError, subprocess.CalledProcessError):
+        pytest.skip("pdftotext not available")
+    width = float(re.search(r'<page width="([\d.]+)"', html)[1])
+    words = re.findall(r'<word xMin="([-\d.]+)" yMin="[-\d.]+" xMax="([-\d.]+)" yMax="[-\d.]+">([^<]*)</word>', html)
+    assert words and all(float(a) >= 0 and float(b) <= width for a, b, _ in words), width
+    text = " ".join(w for _, _, w in words)
+    assert "IQM per task over" in text and "(stratified bootstrap)." in text and "textures" in text
+
+
 def test_write_pvr_table(tmp_path):
     from afa.pvr import list_pvrs
 
