@@ -274,7 +274,7 @@ class EvalConfig(_SchemaChecked):
         domains: evaluation domains (``afa.sim.metaworld.perturb.DOMAINS``).
         n_rollouts: rollouts per domain (rollout i of seed s uses eval layout eval_layout_index(s, i) and the scene of (domain, task, s, i)).
         max_steps: step budget per rollout (MetaWorld allows at most 500).
-        n_envs: environments stepped in lockstep (one batched PVR forward per step); changes no number.
+        n_envs: environments stepped in lockstep; changes no number on the CPU (one forward per environment).
         deterministic: act with the policy's mean instead of sampling.
         max_failed_fraction: the job fails if more than this fraction of rollouts raise in the simulator.
         device: ``auto``, ``cpu``, ``cuda`` or ``cuda:N`` for the PVR and policy.

@@ -3,13 +3,14 @@
 One job evaluates every seed's policy of a (PVR, pooling, task) with the PVR built once. Rollout ``i`` of
 domain ``d`` of the seed-``s`` policy uses the evaluation layout ``(task, "eval", eval_layout_index(s, i))``
 and the scene of ``(d, s, i)``, so every pooling and PVR of one seed meets the same scenes. ``n_envs`` environments step in lockstep (:class:`afa.evaluation.lockstep.SlotScheduler`): each
-step renders the active environments, encodes their frames with ONE batched PVR forward, runs the policy
-once on the batch and steps each environment; an environment whose rollout ends (success, ``max_steps``
+step renders the active environments, encodes their frames (on a GPU one batched PVR and policy forward;
+on the CPU one forward per environment, whose rounding then does not depend on who shares the step) and
+steps each environment; an environment whose rollout ends (success, ``max_steps``
 or an error) picks up the next pending rollout.
 
 Determinism: the actions of a rollout are sampled from a generator seeded by (seed, domain, rollout)
-alone, and layouts and scenes are pure functions of the rollout, so results do not depend on ``n_envs``
-or on the order in which rollouts are scheduled.
+alone, layouts and scenes are pure functions of the rollout and, on the CPU, each frame is encoded alone, so
+results do not depend on ``n_envs`` or on the order in which rollouts are scheduled.
 
 Outputs: ``rollouts.csv`` (:mod:`afa.io.rollouts`) and a PNG strip with a few frames of the first rollout
 of each domain.

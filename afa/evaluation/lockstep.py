@@ -147,7 +147,13 @@ class SlotScheduler:
 
 def _actions(policy: Any, pvr: Any, slots: list[_Slot], images: np.ndarray, proprio: np.ndarray, device: str,
              deterministic: bool, uses_tokens: bool, t: dict[str, float]) -> np.ndarray:
-    """One batched PVR + policy forward over the active slots, then each slot's own action draw."""
+    """The PVR + policy forward over the active slots, then each slot's own action draw.
+
+    On a GPU one batched forward for all slots. On the CPU one forward per slot: the CPU kernels' rounding
+    depends on the batch size (a batch of 2 and one of 9 differ in the last bits of EfficientNet's features,
+    enough to flip a borderline rollout), so per-slot forwards keep every rollout's numbers independent of
+    ``n_envs`` and of which rollouts share a step, at the same cost per image (bench/bench_evaluate.py).
+    """
     import torch
 
     from afa.policy import truncated_normal
@@ -155,21 +161,28 @@ def _actions(policy: Any, pvr: Any, slots: list[_Slot], images: np.ndarray, prop
     b = len(slots)
     for k, s in enumerate(slots):
         images[k], proprio[k] = s.image, s.proprio
-    t0 = time.perf_counter()
-    out = pvr.encode(torch.from_numpy(images[:b]).to(device))
-    tokens = out.tokens.half().float() if uses_tokens else out.tokens  # as in the fp16 cache
-    if device != "cpu":
-        torch.cuda.synchronize()
-    t1 = time.perf_counter()
-    mean = policy(tokens, out.global_feat.float(), torch.from_numpy(proprio[:b]).to(device)).float().cpu()
+    chunk = 1 if device == "cpu" else max(b, 1)
+    t_pvr = t_policy = 0.0
+    means = []
+    for lo in range(0, b, chunk):
+        t0 = time.perf_counter()
+        out = pvr.encode(torch.from_numpy(images[lo : lo + chunk]).to(device))
+        tokens = out.tokens.half().float() if uses_tokens else out.tokens  # as in the fp16 cache
+        if device != "cpu":
+            torch.cuda.synchronize()
+        t1 = time.perf_counter()
+        means.append(policy(tokens, out.global_feat.float(), torch.from_numpy(proprio[lo : lo + chunk]).to(device))
+                     .float().cpu())  # fmt: skip
+        t_pvr, t_policy = t_pvr + t1 - t0, t_policy + time.perf_counter() - t1
+    mean = torch.cat(means)
     t2 = time.perf_counter()
     if deterministic:
         actions = mean.numpy()
     else:  # one generator per rollout: the draws do not depend on who shares the batch
         std = float(policy.action_std)
         actions = torch.cat([truncated_normal(mean[k : k + 1], std, generator=s.rng) for k, s in enumerate(slots)]).numpy()
-    t["pvr"] += t1 - t0
-    t["policy"] += t2 - t1
+    t["pvr"] += t_pvr
+    t["policy"] += t_policy
     t["sample"] += time.perf_counter() - t2
     return actions
 

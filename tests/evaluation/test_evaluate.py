@@ -101,7 +101,7 @@ def test_deterministic_and_independent_of_n_envs(pvr):
     assert [(r.success, r.steps) for r in a] == [(r.success, r.steps) for r in b]
     for ra, rb, rc in zip(a, b, c):
         np.testing.assert_array_equal(rb.final_proprio, rc.final_proprio)  # same run twice: identical
-        np.testing.assert_allclose(ra.final_proprio, rb.final_proprio, atol=1e-4)  # batch size only
+        np.testing.assert_array_equal(ra.final_proprio, rb.final_proprio)  # per-slot forwards on the CPU
     # the sampled actions move the hand: different seeds give different trajectories
     d = run_rollouts(policy, pvr, ENV, cfg1, seed=6, progress=False)
     assert any(not np.allclose(rb.final_proprio, rd.final_proprio, atol=1e-4) for rb, rd in zip(b, d))

@@ -1,6 +1,6 @@
 rule evaluate:
     """Closed-loop rollouts of one seed's policy of a (PVR, pooling, task), in-domain and
-    out-of-domain: lockstep envs, one batched PVR forward per step. One job per seed.
+    out-of-domain: lockstep envs (one PVR forward per env on the CPU, batched on a GPU). One job per seed.
     """
     input:
         policies=["results/policies/{pvr}/{pooling}/{task}/seed{seed}/policy.pt"],

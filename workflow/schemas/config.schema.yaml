@@ -201,7 +201,7 @@ properties:
         default: [id, lighting, texture]
       n_rollouts: {description: "Rollouts per domain, task and policy seed (the paper does not say for simulation; 25, one per evaluation layout).", type: integer, minimum: 1, default: 25}
       max_steps: {description: "Maximum steps of a rollout. The paper gives 175 for the demonstrations only ('a maximum of 175 rollout steps'); the evaluation horizon is the same 175 so that a policy has the expert's time budget.", type: integer, minimum: 1, maximum: 500, default: 175}
-      n_envs: {description: "Environments stepped in lockstep with one batched PVR forward. Changes no output (each rollout is seeded by (seed, domain, rollout); tested) and is not a rerun trigger.", type: integer, minimum: 1, default: 8}
+      n_envs: {description: "Environments stepped in lockstep. Each rollout is seeded by (seed, domain, rollout) and on the CPU each environment's PVR and policy forward runs alone (CPU kernels round differently at other batch sizes), so it changes no output (tested) and is not a rerun trigger; on a GPU one batched forward for all.", type: integer, minimum: 1, default: 8}
       deterministic: {description: Act with the Gaussian mean instead of sampling the truncated Gaussian., type: boolean, default: false}
       max_failed_fraction: {description: Fail the job when more rollouts than this fraction raise inside the simulator., type: number, minimum: 0, maximum: 1, default: 0.1}
       device: {description: "Torch device for evaluation (auto, cpu, cuda, cuda:N). CPU and GPU can differ slightly (floating-point kernels), which can flip a borderline rollout.", type: string, pattern: "^(auto|cpu|cuda(:[0-9]+)?)$", default: auto}
