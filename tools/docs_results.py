@@ -158,7 +158,7 @@ def readme_results() -> str:
     return (
         f"- **The default run** (`config.yaml`, {runs_line('default-run')}): AFA minus the raw feature, out of "
         f"domain, in points: {_ood_diffs('default-run')}.\n"
-        f"- **The CPU study** (`config/cpu-study.yaml`, {runs_line('cpu-study')}): the same difference "
+        f"- **The CPU study** (the first design of `config/cpu-study.yaml`, {runs_line('cpu-study')}): the same difference "
         f"{_ood_diffs('cpu-study')}.\n"
         f"- **The SO-101 twin** (Table II in closed loop, `config/so101-twin.yaml`, one seed, "
         f"{cell('afa', 'id', 'n_rollouts')} rollouts a cell): {twin_line}.\n"
