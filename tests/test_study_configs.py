@@ -45,17 +45,34 @@ def test_cpu_study_grid():
     assert cfg["train"]["steps"] >= 100
 
 
-def test_cpu_study_interval_arithmetic():
-    """The file's comment derives the expected 95% interval widths from its sizes: they match the sizes."""
+def test_cpu_study_is_sized_from_its_own_variance():
+    """Issue 42: >= 3 tasks x MIN_SEEDS seeds, and the header's detectable differences are those that
+    tools/size_study.py computes from the last study's intervals (docs/cpu-study), design by design."""
+    import re
+    import sys
+
+    import numpy as np
+
+    from afa.core import power
+    from afa.core.stats import MIN_SEEDS
+
     raw = yaml.safe_load(STUDY.read_text())
-    runs = len(raw["tasks"]) * len(raw["seeds"])
-    real = [p for p in raw["pvrs"] if not p.startswith("random_")]
-    ood_rollouts = 2 * raw["evaluate"]["n_rollouts"]  # lighting + texture
-    sd = math.sqrt(0.1**2 + 2 * 0.7 * 0.3 / ood_rollouts)  # the comment's assumptions: sigma_seed 0.1, p 0.7
-    pooled = 2 * 1.96 * sd / math.sqrt(runs * len(real))
-    per_pvr = 2 * 1.96 * sd / math.sqrt(runs)
+    assert len(raw["tasks"]) >= 3 and len(raw["seeds"]) >= MIN_SEEDS
+    assert {"id", "lighting", "texture", "distractors", "camera"} <= set(raw["evaluate"]["domains"])
+    sys.path.insert(0, str(ROOT / "tools"))
+    try:
+        from size_study import run_sds
+    finally:
+        sys.path.remove(str(ROOT / "tools"))
+    sds = run_sds(ROOT / "docs" / "cpu-study")["sd"].to_numpy()
+    med, top = float(np.median(sds)), float(np.max(sds))
     text = STUDY.read_text()
-    assert f"{100 * pooled:.1f} points" in text and f"{100 * per_pvr:.0f} points" in text
-    # the runs per PVR that a 20-point interval would need, as the comment states
-    needed = sd**2 * (2 * 1.96 / 0.2) ** 2
-    assert f"~ {round(needed)} runs per PVR" in text
+    assert f"median {100 * med:.1f}, largest {100 * top:.1f} points" in text
+    rows = re.findall(r"^#\s+(\d) x (\d)\s.*?([\d.]+) / ([\d.]+)\s+([\d.]+) \.\. ([\d.]+)\s+([\d.]+)$", text, re.M)
+    assert len(rows) == 3 and (str(len(raw["tasks"])), str(len(raw["seeds"]))) in [r[:2] for r in rows]
+    for t, s, per_med, per_top, mean_lo, mean_hi, half in rows:
+        n = int(t) * int(s)
+        mdd = power.min_detectable_difference
+        assert per_med == f"{100 * mdd(med, n):.1f}" == mean_hi and per_top == f"{100 * mdd(top, n):.1f}"
+        assert mean_lo == f"{100 * mdd(med / math.sqrt(3), n):.1f}"
+        assert half == f"{100 * power.interval_halfwidth(med, n):.1f}"
