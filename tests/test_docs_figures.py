@@ -100,7 +100,8 @@ def test_results_page_shows_its_snapshots_figures(site, folder, page):
 
 
 def _chromium() -> str:
-    found = shutil.which("chromium")
+    direct = Path("/usr/lib/chromium/chromium")  # the binary itself, not Debian's shell wrapper
+    found = str(direct) if direct.is_file() else shutil.which("chromium")
     if found is None:
         if os.environ.get("CI"):
             pytest.fail("Debian's chromium is not installed: .ci/run installs it (apt-get install chromium)")
@@ -138,7 +139,7 @@ def test_a_browser_loads_every_image_of_every_built_page(site):
         with tempfile.TemporaryDirectory() as profile:
             cmd = [chromium, *CHROMIUM_FLAGS, f"--user-data-dir={profile}", "--virtual-time-budget=60000",
                    "--dump-dom", url]  # fmt: skip
-            res = subprocess.run(cmd, capture_output=True, text=True, timeout=300)
+            res = _run_browser(cmd, timeout=300)
     finally:
         server.shutdown()
     found = re.search(r'<pre id="out">(\{.*?\})</pre>', res.stdout, re.S)
@@ -147,6 +148,25 @@ def test_a_browser_loads_every_image_of_every_built_page(site):
     assert {url: len(images) for url, images in loaded.items()} == pages
     broken = [(url, src) for url, images in loaded.items() for src, width in images if width <= 0]
     assert not broken, f"images the browser could not load: {broken}"
+
+
+def _run_browser(cmd: list[str], timeout: float) -> subprocess.CompletedProcess:
+    """Run the browser in a process group of its own and kill the whole group on a timeout: Debian's
+    /usr/bin/chromium is a shell wrapper that does not always exec, so killing it alone left its renderer
+    spinning on both cores after the test had failed."""
+    import signal
+
+    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True)
+    try:
+        out, err = proc.communicate(timeout=timeout)
+    except subprocess.TimeoutExpired:
+        os.killpg(proc.pid, signal.SIGKILL)
+        proc.communicate()
+        pytest.fail(f"headless Chromium did not report within {timeout:.0f} s (killed with its children)")
+    finally:
+        if proc.poll() is None:
+            os.killpg(proc.pid, signal.SIGKILL)
+    return subprocess.CompletedProcess(cmd, proc.returncode, out, err)
 
 
 class _QuietHandler(http.server.SimpleHTTPRequestHandler):
