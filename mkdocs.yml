@@ -59,6 +59,7 @@ nav:
       - How the CPU study was made: cpu-study/README.md
       - How the SO-101 twin run was made: twin-run/README.md
       - "The twin's diagnostic ladder, first rungs": twin-run/ladder/README.md
+      - "The twin on the new grasp and camera (PVR at 3 seeds)": twin-run/grasp-camera/README.md
       - The KUKA pushing twin's run: kuka-run/README.md
   - Robots:
       - Real robots (your LeRobot dataset): robots.md

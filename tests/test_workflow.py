@@ -30,13 +30,14 @@ def test_dry_run_default_config():
     res = _snakemake("-n", "--forceall")  # every job, even where results/ is already complete
     assert res.returncode == 0, res.stderr[-3000:]
     counts = job_counts(res.stdout)
-    # 1 task, 2 PVRs, 4 poolings, 2 seeds: one train and one evaluate job per seed
-    assert counts["demos"] == 1 and counts["features"] == 2 and counts["frame_features"] == 2
+    # 1 task, 1 PVR (the random-init control left the default run), 4 poolings, 2 seeds: one train and one
+    # evaluate job per seed
+    assert counts["demos"] == 1 and counts["features"] == 1 and counts["frame_features"] == 1
     # demos.n_val_episodes: 1 in the default run: one validation demos file and its features per PVR
-    assert counts["demos_val"] == 1 and counts["features_val"] == 2
-    assert counts["train"] == 16 and counts["evaluate"] == 16 and counts["masks"] == 1
+    assert counts["demos_val"] == 1 and counts["features_val"] == 1
+    assert counts["train"] == 8 and counts["evaluate"] == 8 and counts["masks"] == 1
     # attention is measured for the poolings that have one: global (the PVR's own) and afa (its query)
-    assert counts["attention_metrics"] == 2 * 2 * 2
+    assert counts["attention_metrics"] == 1 * 2 * 2
     assert counts["report"] == counts["analysis_report"] == counts["all"] == 1
     assert "sam2_iou" not in counts  # no SAM2 checkpoint configured
 

@@ -92,4 +92,5 @@ def test_averages_share_the_seed_draw_across_pvrs():
     ref = stats.paired_bootstrap(blocks, blocks, reps=500, seed=stable_hash("average", 7, "afa", "id"),
                                  stat=stats.task_iqm)  # fmt: skip
     assert (row["ci_low"], row["ci_high"]) == pytest.approx((ref["treated_low"], ref["treated_high"]))
-    assert row["pvrs"] == " ".join(REAL) and row["n_runs"] == 4 and row["flag"] == ""
+    # 4 seeds: below MIN_SEEDS, so flagged (issue 42's one threshold)
+    assert row["pvrs"] == " ".join(REAL) and row["n_runs"] == 4 and row["flag"] == stats.interval_flag(4, 0.0, 1.0)
