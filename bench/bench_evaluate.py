@@ -7,8 +7,9 @@ Measured in one process, one after the other, on the same rollouts (domains x ro
   batched      afa.evaluation.evaluate.run_rollouts with --n-envs environments in lockstep
   breakdown    seconds per component of the batched run (reset, env step = physics + render, PVR, policy);
                the env step is split into physics and render with separate per-call timings
-  floor        per env-step: a bare physics step + one bare render (of that rollout's domain) + 1/n_envs of one
-               bare batched PVR forward of n_envs images; printed as floor / batched (the goal: >= 0.9)
+  floor        per env-step: a bare physics step + one bare render (of that rollout's domain) + the bare PVR
+               forward of one image (on the CPU the loop encodes each environment's frame alone; on a GPU 1/n_envs
+               of one batched forward of n_envs images); printed as floor / batched (the goal: >= 0.9)
   projection   the paper grid's cost (config/paper.yaml) from the measured per-step costs
 
 Policies have random weights (nothing is trained): the rollouts run to max_steps, an upper bound of the
@@ -145,11 +146,13 @@ def main() -> None:
         "action sampling": timings["sample"],
         "reset + scene + first frame": timings["reset"],
     }
-    fwd = batched_forward(pvr, min(cfg.n_envs, len(cfg.domains) * cfg.n_rollouts), a.size, a.device)
-    floor = physics + render + fwd * n / min(cfg.n_envs, len(cfg.domains) * cfg.n_rollouts)
+    # the forward the loop runs: one per environment on the CPU (afa.evaluation.lockstep._actions), batched on a GPU
+    batch = 1 if a.device == "cpu" else min(cfg.n_envs, len(cfg.domains) * cfg.n_rollouts)
+    fwd = batched_forward(pvr, batch, a.size, a.device)
+    floor = physics + render + fwd * n / batch
     res["floor"] = n / floor
-    print(f"floor (bare physics + render + 1 batched forward of {a.n_envs} per step): {n / floor:.2f} env-steps/s; "
-          f"batched / floor = **{floor / dt:.2f}** (bare forward of the batch {1e3 * fwd:.1f} ms)")
+    print(f"floor (bare physics + render + bare forwards of {batch} image(s), 1 image per env-step): "
+          f"{n / floor:.2f} env-steps/s; batched / floor = **{floor / dt:.2f}** (one bare forward {1e3 * fwd:.1f} ms)")
     rest = dt - sum(rows.values())
     rows["loop overhead"] = max(rest, 0.0)
     print("\nwhere the time goes (batched run):")
