@@ -22,6 +22,8 @@ from pathlib import Path
 import pytest
 from filelock import FileLock
 
+from afa.core.sched import reset_realtime_threads
+
 # The project's default backend (afa.sim.gl), set before any test module imports mujoco: a test that
 # imports mujoco directly would otherwise pick GLFW, which aborts the process without a display.
 os.environ.setdefault("MUJOCO_GL", "egl")
@@ -87,6 +89,19 @@ def pytest_collection_modifyitems(config, items):
         ranks[first_user] = 1  # starts the tiny run at once, beside the SLURM file
     ranked = [by_file[f] for f in sorted(by_file, key=lambda f: ranks[f])]  # stable within a rank
     items[:] = [item for group in ranked for item in group]
+
+
+@pytest.fixture(autouse=True)
+def _no_realtime_threads_left():
+    """A test that leaves a thread of this worker on a real-time policy fails, and the thread goes back to
+    SCHED_OTHER: everything the worker starts later (a browser, a snakemake run) would inherit FIFO 99 and
+    could starve both cores (SVT-AV1 as root, afa.core.sched)."""
+    yield
+    left = reset_realtime_threads()
+    if left:
+        pytest.fail(f"threads {left} of this test process were left on a real-time scheduling policy (SVT-AV1 "
+                    "switches the thread that opens an encoder to SCHED_FIFO 99 as root): wrap the LeRobot "
+                    "video writing in afa.core.sched.keep_scheduling()", pytrace=False)
 
 
 def _peak_rss_mb() -> float:

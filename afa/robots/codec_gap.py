@@ -19,6 +19,8 @@ from typing import Any
 
 import numpy as np
 
+from afa.core.sched import keep_scheduling
+
 __all__ = ["CODECS", "roundtrip", "relative_distance", "gap_table"]
 
 # name -> (codec, pixel format, options); the first is what record_demos writes with video=True
@@ -37,7 +39,7 @@ def roundtrip(frames: np.ndarray, codec: str, pix_fmt: str, options: dict[str, s
 
     n, h, w, _ = frames.shape
     buf = io.BytesIO()
-    with av.open(buf, "w", format="mp4") as out:
+    with keep_scheduling(), av.open(buf, "w", format="mp4") as out:  # SVT-AV1 as root: afa.core.sched
         stream = out.add_stream(codec, fps, options=options)
         stream.pix_fmt, stream.width, stream.height = pix_fmt, w, h
         for f in frames:

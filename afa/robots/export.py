@@ -34,6 +34,7 @@ from typing import Any
 
 import numpy as np
 
+from afa.core.sched import keep_scheduling
 from afa.io import atomic_path, plain_attrs, require_file
 from afa.io import demos as demos_file
 from afa.robots.source import MASKS_FILE
@@ -90,11 +91,12 @@ def export_demos(
         features = _lerobot_features(H, W, P, A)
         tmp = _temporary_root(out_dir)
         try:
-            ds = LeRobotDataset.create(repo_id, fps=int(fps), features=features, root=tmp, robot_type="sawyer",
-                                       use_videos=True, rgb_encoder=RGBEncoderConfig(**encoder))
-            bounds = _episode_bounds(episode, n)
-            _add_episodes(ds, bounds, images, proprio, actions, task, progress)
-            ds.finalize()
+            with keep_scheduling():  # SVT-AV1 leaves the thread real-time as root (afa.core.sched)
+                ds = LeRobotDataset.create(repo_id, fps=int(fps), features=features, root=tmp, robot_type="sawyer",
+                                           use_videos=True, rgb_encoder=RGBEncoderConfig(**encoder))
+                bounds = _episode_bounds(episode, n)
+                _add_episodes(ds, bounds, images, proprio, actions, task, progress)
+                ds.finalize()
             if masks is not None:
                 _write_masks(tmp / MASKS_FILE, masks, bounds, attrs)
             _write_source(tmp, demos_path, attrs)

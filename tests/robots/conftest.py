@@ -8,6 +8,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from afa.core.sched import keep_scheduling
+
 os.environ.setdefault("MUJOCO_GL", "egl")
 
 JOINTS = ("shoulder_pan", "shoulder_lift", "elbow_flex", "wrist_flex", "wrist_roll", "gripper")
@@ -48,14 +50,15 @@ def write_tiny_so101(root: Path, repo_id: str = "local/tiny_so101", fps: int = F
         "observation.state": {"dtype": "float32", "shape": (6,), "names": names},
         "action": {"dtype": "float32", "shape": (6,), "names": names},
     }
-    ds = LeRobotDataset.create(repo_id, fps=fps, features=features, root=root, robot_type="so101_follower",
-                               use_videos=True, rgb_encoder=RGBEncoderConfig(preset=8))
-    for ep in (*IN_DOMAIN, *OOD):
-        for t in range(STEPS):
-            img, state, action = tiny_frame(ep, t, ep in OOD)
-            ds.add_frame({CAMERA: img, "observation.state": state, "action": action, "task": "pick the cube"})
-        ds.save_episode()
-    ds.finalize()
+    with keep_scheduling():  # SVT-AV1 leaves the thread real-time as root (afa.core.sched)
+        ds = LeRobotDataset.create(repo_id, fps=fps, features=features, root=root, robot_type="so101_follower",
+                                   use_videos=True, rgb_encoder=RGBEncoderConfig(preset=8))
+        for ep in (*IN_DOMAIN, *OOD):
+            for t in range(STEPS):
+                img, state, action = tiny_frame(ep, t, ep in OOD)
+                ds.add_frame({CAMERA: img, "observation.state": state, "action": action, "task": "pick the cube"})
+            ds.save_episode()
+        ds.finalize()
     return root
 
 

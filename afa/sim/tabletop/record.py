@@ -30,6 +30,7 @@ from typing import Any
 
 import numpy as np
 
+from afa.core.sched import keep_scheduling
 from afa.core.utils import stable_hash
 from afa.io import atomic_path
 from afa.sim.tabletop.world import World
@@ -168,27 +169,28 @@ def record_demos(world: World, root: str | os.PathLike, n_episodes: int = 60, he
     shutil.rmtree(tmp, ignore_errors=True)
     t0 = time.perf_counter()
     codec = {"rgb_encoder": RGBEncoderConfig(preset=preset, crf=crf)} if video else {}
-    ds = LeRobotDataset.create(repo_id or f"local/{world.dataset}", fps=world.fps, root=tmp, use_videos=video,
-                               features=dataset_features(world, height, width, cameras, video),
-                               robot_type=world.robot_type, **codec)
-    takes = _Takes(world, ds, cameras)
-    max_tries = max_tries or 3 * n_episodes
-    tries = 0
-    with world.make_sim(height, width) as sim:
-        while len(takes.kept) < n_episodes:
-            if tries >= max_tries:
-                raise RuntimeError(f"the {world.name} expert completed {len(takes.kept)} of {tries} episodes; "
-                                   f"{n_episodes} needed")
-            takes.frames = []
-            layout = world.sample_layout("id", world.demo_seed, tries)
-            score, _ = run_expert(world, sim, layout, max_steps or world.demo_max_steps, takes.grab, noise_deg,
-                                  _noise_rng(world.demo_seed, tries))
-            tries += 1
-            if score < 1.0:
-                ds.clear_episode_buffer()
-                continue
-            takes.keep(tries - 1)
-        ds.finalize()
+    with keep_scheduling():  # SVT-AV1 leaves the thread real-time as root (afa.core.sched)
+        ds = LeRobotDataset.create(repo_id or f"local/{world.dataset}", fps=world.fps, root=tmp, use_videos=video,
+                                   features=dataset_features(world, height, width, cameras, video),
+                                   robot_type=world.robot_type, **codec)
+        takes = _Takes(world, ds, cameras)
+        max_tries = max_tries or 3 * n_episodes
+        tries = 0
+        with world.make_sim(height, width) as sim:
+            while len(takes.kept) < n_episodes:
+                if tries >= max_tries:
+                    raise RuntimeError(f"the {world.name} expert completed {len(takes.kept)} of {tries} episodes; "
+                                       f"{n_episodes} needed")
+                takes.frames = []
+                layout = world.sample_layout("id", world.demo_seed, tries)
+                score, _ = run_expert(world, sim, layout, max_steps or world.demo_max_steps, takes.grab, noise_deg,
+                                      _noise_rng(world.demo_seed, tries))
+                tries += 1
+                if score < 1.0:
+                    ds.clear_episode_buffer()
+                    continue
+                takes.keep(tries - 1)
+            ds.finalize()
     _write_masks(world, tmp / "afa_masks.h5", takes.fine, takes.ep_index, takes.frame_index)
     stats = {"episodes": len(takes.kept), "frames": len(takes.fine), "tries": tries, "noise_deg": noise_deg,
              "video": video, "layout_rollouts": takes.kept, "seconds": round(time.perf_counter() - t0, 1)}
