@@ -143,6 +143,10 @@ def _ood_diffs(folder: str) -> str:
     return ", ".join(f"{r['label']} {pct(r['diff'], sign=True)}{interval(r)}" for r in table)
 
 
+def _seeds(n: str) -> str:
+    return "one seed" if int(n) == 1 else f"{int(n)} seeds"
+
+
 def readme_results() -> str:
     """The README's results: one line per snapshot, each number from its files."""
     twin = rows("twin-run", "table_real_world.csv")
@@ -160,7 +164,7 @@ def readme_results() -> str:
         f"domain, in points: {_ood_diffs('default-run')}.\n"
         f"- **The CPU study** (the first design of `config/cpu-study.yaml`, {runs_line('cpu-study')}): the same difference "
         f"{_ood_diffs('cpu-study')}.\n"
-        f"- **The SO-101 twin** (Table II in closed loop, `config/so101-twin.yaml`, one seed, "
+        f"- **The SO-101 twin** (Table II in closed loop, `config/so101-twin.yaml`, {_seeds(cell('afa', 'id', 'n_seeds'))}, "
         f"{cell('afa', 'id', 'n_rollouts')} rollouts a cell): {twin_line}.\n"
     )
 
