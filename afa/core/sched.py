@@ -38,11 +38,15 @@ def _policy(tid: int) -> tuple[int, int] | None:
     """(policy, priority) of one thread, or None once it has ended."""
     try:
         return os.sched_getscheduler(tid), os.sched_getparam(tid).sched_priority
-    except (ProcessLookupError, PermissionError, OSError):
+    except OSError:  # ProcessLookupError (ended), PermissionError
         return None
 
 
 def _policies() -> dict[int, tuple[int, int]]:
+    """Every thread's (policy, priority); empty where the OS has no scheduling calls (not Linux, where
+    SVT-AV1's switch does not happen either)."""
+    if not hasattr(os, "sched_getscheduler"):
+        return {}
     found = {tid: _policy(tid) for tid in _threads()}
     return {tid: p for tid, p in found.items() if p is not None}
 
@@ -55,7 +59,7 @@ def realtime_threads() -> list[int]:
 def _set(tid: int, policy: int, priority: int) -> None:
     try:
         os.sched_setscheduler(tid, policy, os.sched_param(priority))
-    except (ProcessLookupError, PermissionError, OSError):
+    except OSError:
         pass  # the thread ended, or this process may not change it: nothing left to restore
 
 
@@ -70,9 +74,6 @@ def reset_realtime_threads() -> list[int]:
 @contextmanager
 def keep_scheduling() -> Iterator[None]:
     """Each thread's scheduling policy on exit is the one it had on entry (new real-time threads: SCHED_OTHER)."""
-    if not hasattr(os, "sched_getscheduler"):  # not Linux: SVT-AV1's switch is Linux-only too
-        yield
-        return
     before = _policies()
     try:
         yield

@@ -50,19 +50,19 @@ def test_a_non_default_policy_is_restored_not_reset():
 @needs_rt
 def test_a_thread_started_inside_goes_back_to_sched_other():
     """A thread started while the caller was real-time inherits FIFO; it was not there on entry."""
-    stop, seen = threading.Event(), {}
+    stop, started, seen = threading.Event(), threading.Event(), {}
 
     def worker():
         seen["tid"] = threading.get_native_id()
         seen["inherited"] = os.sched_getscheduler(0)
+        started.set()
         stop.wait(30)
 
     with keep_scheduling():
         os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(3))
         t = threading.Thread(target=worker)
         t.start()
-        while "tid" not in seen:
-            pass
+        assert started.wait(30)  # blocks, never spins: a spinning FIFO thread could starve the worker on one core
     try:
         assert seen["inherited"] == os.SCHED_FIFO
         assert os.sched_getscheduler(seen["tid"]) == os.SCHED_OTHER
